@@ -1,0 +1,39 @@
+import subprocess
+import sys
+
+import pinocchio as pin
+import pytest
+
+
+def run(*args, cwd=None):
+    """Run the installed ``pinid`` CLI (from a neutral folder, so the source tree is not used)."""
+    return subprocess.run([sys.executable, "-m", "pinid.cli", *args], capture_output=True,
+                          text=True, cwd=cwd)
+
+
+def test_urdf_command(tmp_path):
+    out = run("urdf", "--height", "1.80", "--mass", "75", "-o", "s.urdf", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    model = pin.buildModelFromUrdf(str(tmp_path / "s.urdf"))
+    assert pin.computeTotalMass(model) == pytest.approx(75.0, abs=1e-9)
+
+
+@pytest.mark.parametrize(
+    "args, field",
+    [
+        (["--height", "0", "--mass", "75"], "height_m"),
+        (["--height", "-1.7", "--mass", "75"], "height_m"),
+        (["--height", "nan", "--mass", "75"], "height_m"),
+        (["--height", "3.0", "--mass", "75"], "height_m"),
+        (["--height", "1.7", "--mass", "5"], "mass_kg"),
+        (["--height", "1.7", "--mass", "70", "--thigh-m", "-0.4"], "segment_lengths_m.thigh"),
+        (["--participant", "Q3"], "name"),
+    ],
+)
+def test_bad_input_is_one_line_and_nonzero(tmp_path, args, field):
+    target = tmp_path / "bad.urdf"
+    out = run("urdf", *args, "-o", str(target), cwd=tmp_path)
+    assert out.returncode != 0
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and field in lines[0], out.stderr
+    assert not target.exists() and not list(tmp_path.iterdir())
