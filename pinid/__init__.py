@@ -1,0 +1,1 @@
+"""pinid: identify human walking controllers from perturbed-walking data."""
