@@ -1,0 +1,172 @@
+"""IPOPT through CasADi ``nlpsol``."""
+
+from __future__ import annotations
+
+import time
+import weakref
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .base import Backend
+from .nlp import NLP
+from .result import Result, Status, bound_violation
+
+__all__ = ["IpoptBackend"]
+
+_CONVERGED = {
+    "Solve_Succeeded": "converged to the requested tolerance",
+    "Solved_To_Acceptable_Level": "converged only to the acceptable tolerance",
+}
+_ITER_LIMIT = {
+    "Maximum_Iterations_Exceeded",
+    "Maximum_CpuTime_Exceeded",
+    "Maximum_WallTime_Exceeded",
+}
+_INFEASIBLE = {"Infeasible_Problem_Detected"}
+
+
+class IpoptBackend(Backend):
+    """IPOPT with exact Hessian by default.
+
+    Parameters: ``tol``, ``constr_viol_tol``, ``dual_inf_tol``, ``acceptable_tol``,
+    ``max_iter``, ``max_cpu_time``, ``linear_solver``, ``hessian_approximation``
+    (``"exact"`` or ``"limited-memory"``), ``verbose``, ``expand`` (``None``: True for SX
+    NLPs, False for MX), ``warm_start`` (use the given multipliers via
+    ``warm_start_init_point``; default: whenever multipliers are passed), and
+    ``ipopt_options`` / any other keyword, passed to IPOPT verbatim.  ``casadi_options``
+    are passed to ``nlpsol`` itself.
+    """
+
+    name = "ipopt"
+
+    def __init__(
+        self,
+        tol: float = 1e-8,
+        constr_viol_tol: float | None = None,
+        dual_inf_tol: float | None = None,
+        acceptable_tol: float | None = None,
+        max_iter: int = 3000,
+        max_cpu_time: float | None = None,
+        linear_solver: str = "mumps",
+        hessian_approximation: str = "exact",
+        verbose: bool = False,
+        expand: bool | None = None,
+        warm_start: bool | None = None,
+        ipopt_options: dict[str, Any] | None = None,
+        casadi_options: dict[str, Any] | None = None,
+        **extra_ipopt_options: Any,
+    ):
+        if hessian_approximation not in ("exact", "limited-memory"):
+            raise ValueError(
+                "hessian_approximation must be 'exact' or 'limited-memory', "
+                f"got {hessian_approximation!r}"
+            )
+        opts: dict[str, Any] = {
+            "tol": float(tol),
+            "max_iter": int(max_iter),
+            "linear_solver": linear_solver,
+            "hessian_approximation": hessian_approximation,
+            "print_level": 5 if verbose else 0,
+            "sb": "yes",
+        }
+        for k, v in (
+            ("constr_viol_tol", constr_viol_tol),
+            ("dual_inf_tol", dual_inf_tol),
+            ("acceptable_tol", acceptable_tol),
+            ("max_cpu_time", max_cpu_time),
+        ):
+            if v is not None:
+                opts[k] = float(v)
+        opts.update(ipopt_options or {})
+        opts.update(extra_ipopt_options)
+        self.ipopt_options = opts
+        self.verbose = verbose
+        self.expand = expand
+        self.warm_start = warm_start
+        self.casadi_options = dict(casadi_options or {})
+        self._cache: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+    # ------------------------------------------------------------------ build
+    def _solver(self, nlp: NLP, warm: bool) -> ca.Function:
+        per_nlp = self._cache.setdefault(nlp, {})
+        if warm in per_nlp:
+            return per_nlp[warm]
+        ipopt = dict(self.ipopt_options)
+        if warm:
+            ipopt.setdefault("warm_start_init_point", "yes")
+            ipopt.setdefault("warm_start_bound_push", 1e-9)
+            ipopt.setdefault("warm_start_mult_bound_push", 1e-9)
+            ipopt.setdefault("mu_init", 1e-6)
+        expand = self.expand if self.expand is not None else nlp.symbolic_type is ca.SX
+        opts = {
+            "ipopt": ipopt,
+            "print_time": bool(self.verbose),
+            "error_on_fail": False,
+            "expand": bool(expand),
+        }
+        opts.update(self.casadi_options)
+        solver = ca.nlpsol(f"{nlp.name}_ipopt", "ipopt", nlp.nlpsol_dict(), opts)
+        per_nlp[warm] = solver
+        return solver
+
+    # ------------------------------------------------------------------ solve
+    def solve(self, nlp, x0=None, lam_g0=None, lam_x0=None) -> Result:
+        given_mult = lam_g0 is not None or lam_x0 is not None
+        x0, lam_g0, lam_x0 = self._start(nlp, x0, lam_g0, lam_x0)
+        warm = self.warm_start if self.warm_start is not None else given_mult
+        t0 = time.perf_counter()
+        try:
+            solver = self._solver(nlp, bool(warm))
+            args = dict(
+                x0=x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg,
+                lam_g0=lam_g0, lam_x0=lam_x0,
+            )
+            if nlp.p is not None:
+                args["p"] = nlp.p_value
+            sol = solver(**args)
+            stats = solver.stats()
+        except Exception as exc:  # noqa: BLE001 - backends never raise on solver failure
+            return Result(
+                x=x0, lam_g=lam_g0, lam_x=lam_x0, objective=float("nan"),
+                constraint_violation=float("nan"), iterations=0,
+                wall_time_s=time.perf_counter() - t0, status=Status.FAILED,
+                message=f"IPOPT crashed: {type(exc).__name__}: {exc}", backend=self.name,
+            )
+        wall = time.perf_counter() - t0
+        x = np.asarray(sol["x"]).reshape(-1)
+        g = np.asarray(sol["g"]).reshape(-1)
+        viol = max(bound_violation(x, nlp.lbx, nlp.ubx), bound_violation(g, nlp.lbg, nlp.ubg))
+        rs = str(stats.get("return_status", "unknown"))
+        status, message = self._map_status(rs, viol)
+        iters = stats.get("iter_count", 0)
+        return Result(
+            x=x,
+            lam_g=np.asarray(sol["lam_g"]).reshape(-1),
+            lam_x=np.asarray(sol["lam_x"]).reshape(-1),
+            objective=float(sol["f"]),
+            constraint_violation=viol,
+            iterations=int(iters) if iters is not None else 0,
+            wall_time_s=wall,
+            status=status,
+            message=message,
+            backend=self.name,
+            stats={k: v for k, v in stats.items() if k not in ("iterations",)},
+        )
+
+    def _map_status(self, rs: str, viol: float) -> tuple[Status, str]:
+        if rs in _CONVERGED:
+            return Status.CONVERGED, f"IPOPT {rs}: {_CONVERGED[rs]}"
+        if rs in _ITER_LIMIT:
+            return Status.ITERATION_LIMIT, f"IPOPT {rs}"
+        if rs in _INFEASIBLE:
+            return Status.INFEASIBLE, f"IPOPT {rs}: converged to a point of local infeasibility"
+        cvt = float(self.ipopt_options.get("constr_viol_tol", 1e-4))
+        if rs == "Restoration_Failed" and viol > cvt:
+            return (
+                Status.INFEASIBLE,
+                f"IPOPT {rs}: restoration phase failed at an infeasible point "
+                f"(constraint violation {viol:.3g} > {cvt:g})",
+            )
+        return Status.FAILED, f"IPOPT {rs}"
