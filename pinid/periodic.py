@@ -1,0 +1,261 @@
+"""Periodic walking at a belt speed by predictive simulation (minimum effort, symmetric).
+
+Half a gait cycle on a backward-Euler grid; the right leg at the end equals the left leg at the
+start (and vice versa), pelvis height, trunk and all velocities likewise, pelvis x returns to
+its start (walking in place on the treadmill: average speed zero in the treadmill frame). The
+half-cycle duration is free. Objective: mean squared joint torque. The start is a sinusoidal
+guess; higher speeds are reached by continuation, each solve warm-starting the next.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from backends import NLP, get_backend
+
+from .collocation import Variables, backward_euler_defects
+from .conventions import GRAVITY_MPS2
+from .errors import InputError, PinidError, check_number
+from .model import NQ, NU, GaitModel
+from .trial import GaitEvents, Trial
+from .urdf import JOINT_LIMITS_RAD
+
+TORQUE_SCALE_NM = 100.0
+ACCELERATION_WEIGHT = 0.01
+FORCE_RATE_WEIGHT = 0.1
+
+
+def typical_cadence_steps_per_min(speed_mps: float) -> float:
+    """Typical treadmill cadence of adults (steps/min): 71 + 31·v, 96–121 over 0.8–1.6 m/s."""
+    return 71.0 + 31.0 * speed_mps
+
+
+def mirror(x: np.ndarray) -> np.ndarray:
+    """Swap right and left legs of q or v (rows 3–5 ↔ 6–8); works on (9,) or (9, n)."""
+    y = np.array(x, copy=True)
+    y[3:6], y[6:9] = x[6:9], x[3:6]
+    return y
+
+
+def _mirror_symbolic(x):
+    return ca.vertcat(x[0:3], x[6:9], x[3:6])
+
+
+def joint_bounds(model: GaitModel) -> tuple[np.ndarray, np.ndarray]:
+    """Lower/upper bounds (9) of q used by collocation: joint ranges and a pelvis box."""
+    leg = model.leg_length_m
+    lower = [-2.0, 0.5 * leg, *[-0.6, 0.0][:1]]
+    upper = [2.0, 1.1 * leg, 0.6]
+    for _side in ("r", "l"):
+        for joint in ("hip", "knee", "ankle"):
+            lower.append(JOINT_LIMITS_RAD[joint][0])
+            upper.append(JOINT_LIMITS_RAD[joint][1])
+    return np.array(lower), np.array(upper)
+
+
+@dataclass
+class PeriodicGait:
+    """A half gait cycle: time (s), q, v (9 × N), τ (6 × N, N m), forces (8 × N, N)."""
+
+    belt_speed_mps: float
+    time_s: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    tau: np.ndarray
+    grf: np.ndarray
+    status: str
+    iterations: int
+    wall_time_s: float
+    info: dict = field(default_factory=dict)
+
+    @property
+    def half_cycle_s(self) -> float:
+        return float(self.time_s[-1] - self.time_s[0])
+
+    @property
+    def cadence_steps_per_min(self) -> float:
+        return 60.0 / self.half_cycle_s
+
+    @property
+    def step_length_m(self) -> float:
+        """Belt travel during one step (m)."""
+        return self.belt_speed_mps * self.half_cycle_s
+
+    def peak_vertical_grf_bw(self, weight_n: float) -> float:
+        """Largest vertical force of one foot (body weights)."""
+        right = self.grf[1] + self.grf[3]
+        left = self.grf[5] + self.grf[7]
+        return float(max(right.max(), left.max()) / weight_n)
+
+
+def _sinusoid_guess(model: GaitModel, nodes: int, half_cycle_s: float, speed: float):
+    t = np.linspace(0.0, half_cycle_s, nodes)
+    s = t / (2 * half_cycle_s)  # phase of the full cycle, right heel strike at 0
+    leg = model.leg_length_m
+    amplitude = 0.15 + 0.15 * min(speed / 1.6, 1.0)
+    q = np.zeros((NQ, nodes))
+
+    def leg_angles(phase):
+        hip = amplitude * np.cos(2 * np.pi * phase) + 0.1
+        knee = 0.1 + 0.7 * np.exp(-(((phase - 0.75 + 0.5) % 1.0 - 0.5) / 0.1) ** 2)
+        ankle = 0.05 * np.sin(2 * np.pi * phase)
+        return hip, knee, ankle
+
+    q[3:6] = leg_angles(s)
+    q[6:9] = leg_angles(s + 0.5)
+    q[1] = leg * math.cos(amplitude) + 0.01
+    q[0] = 0.0
+    v = np.gradient(q, t, axis=1)
+    return t, q, v
+
+
+def solve_periodic_gait(
+    model: GaitModel,
+    belt_speed_mps: float,
+    nodes: int = 50,
+    guess: PeriodicGait | None = None,
+    backend="ipopt",
+    half_cycle_s: float | None = -1.0,
+    acceleration_weight: float = ACCELERATION_WEIGHT,
+    force_rate_weight: float = FORCE_RATE_WEIGHT,
+) -> PeriodicGait:
+    """Solve one periodic-gait NLP at ``belt_speed_mps``; warm-started from ``guess`` if given.
+
+    ``half_cycle_s``: step duration (s); the default (−1) fixes it from the typical cadence at
+    this speed (:func:`typical_cadence_steps_per_min`), ``None`` leaves it free in 0.3–0.8 s.
+    """
+    speed = check_number("belt_speed_mps", belt_speed_mps, 0.0, 3.0, "m/s")
+    if not 10 <= nodes <= 400:
+        raise InputError("nodes", f"{nodes} is out of range", "10 to 400")
+    if half_cycle_s is not None and half_cycle_s < 0:
+        half_cycle_s = 60.0 / typical_cadence_steps_per_min(speed)
+    bounds = (0.3, 0.8) if half_cycle_s is None else (half_cycle_s, half_cycle_s)
+    if guess is None:
+        duration0 = half_cycle_s or 0.55
+        t0, q0, v0 = _sinusoid_guess(model, nodes, duration0, speed)
+        tau0 = np.zeros((NU, nodes))
+    else:
+        q0, v0, tau0 = guess.q, guess.v * guess.half_cycle_s / (half_cycle_s or
+                                                                   guess.half_cycle_s), guess.tau
+        duration0 = half_cycle_s or guess.half_cycle_s
+    q_low, q_high = joint_bounds(model)
+    variables = Variables(nodes)
+    variables.add("q", NQ, nodes, q_low[:, None], q_high[:, None], q0)
+    variables.add("v", NQ, nodes, -20.0, 20.0, v0)
+    variables.add("tau", NU, nodes, -1500.0, 1500.0, tau0, TORQUE_SCALE_NM)
+    variables.add("duration", 1, 1, *bounds, duration0)
+    x, blocks, lbx, ubx, x_start = variables.build()
+    q, v, tau, duration = blocks["q"], blocks["v"], blocks["tau"], blocks["duration"]
+    h = duration / (nodes - 1)
+    belt = ca.DM.ones(1, nodes) * speed
+    defects = backward_euler_defects(model, q, v, tau, belt, h)
+    symmetry = ca.vertcat(q[1:, -1] - _mirror_symbolic(q[:, 0])[1:],
+                          q[0, -1] - q[0, 0],
+                          v[:, -1] - _mirror_symbolic(v[:, 0]))
+    anchor = q[0, 0]  # fixes the treadmill-frame translation
+    g = ca.vertcat(defects, symmetry, anchor)
+    effort = ca.sumsqr(tau[:, 1:] / TORQUE_SCALE_NM) / (nodes - 1)
+    # A small acceleration penalty keeps heel strikes soft (no impact spikes on the stiff
+    # contact model) without changing the character of the minimum-effort gait.
+    acceleration = (v[:, 1:] - v[:, :-1]) / h
+    smoothness = acceleration_weight * ca.sumsqr(acceleration / GRAVITY_MPS2) / (nodes - 1)
+    # Penalising the rate of change of the vertical contact forces (in body weights per 0.1 s)
+    # keeps heel strikes from producing impact spikes on the stiff contact model.
+    forces = model.contact_forces.map(nodes, "serial")(q, v, belt)
+    vertical_rate = (forces[1, 1:] - forces[1, :-1]) / h * (0.1 / (model.mass_kg * GRAVITY_MPS2))
+    smoothness = smoothness + force_rate_weight * ca.sumsqr(vertical_rate) / (nodes - 1)
+    zeros = np.zeros(g.shape[0])
+    nlp = NLP(x=x, f=effort + smoothness, g=g, lbx=lbx, ubx=ubx, x0=x_start, lbg=zeros,
+              ubg=zeros, name="periodic_gait")
+    solver = get_backend(backend) if isinstance(backend, str) else backend
+    result = solver.solve(nlp)
+    values = variables.unpack(result.x)
+    half = float(values["duration"][0, 0])
+    time_s = np.linspace(0.0, half, nodes)
+    grf = np.column_stack([np.array(model.contact_forces(values["q"][:, k], values["v"][:, k],
+                                                         speed)).ravel(order="F")
+                           for k in range(nodes)])
+    return PeriodicGait(speed, time_s, values["q"], values["v"], values["tau"], grf,
+                        result.status.value, result.iterations, result.wall_time_s,
+                        {"objective": result.objective, "message": result.message,
+                         "constraint_violation": result.constraint_violation})
+
+
+def periodic_gait(
+    model: GaitModel,
+    belt_speed_mps: float,
+    nodes: int = 50,
+    continuation_steps: int = 4,
+    backend="ipopt",
+    progress: bool = False,
+) -> PeriodicGait:
+    """Periodic gait at ``belt_speed_mps`` by continuation from slow walking.
+
+    Raises :class:`PinidError` if the final solve does not converge.
+    """
+    speeds = np.linspace(0.4, belt_speed_mps, continuation_steps) if belt_speed_mps > 0.4 \
+        else [belt_speed_mps]
+    gait, start = None, time.perf_counter()
+    for speed in speeds:
+        gait = solve_periodic_gait(model, float(speed), nodes, gait, backend)
+        if progress:
+            print(f"  periodic gait {speed:.2f} m/s: {gait.status}, {gait.iterations} it, "
+                  f"{gait.wall_time_s:.1f} s, cadence {gait.cadence_steps_per_min:.0f}/min")
+    if gait.status != "converged":
+        raise PinidError(f"periodic gait at {belt_speed_mps} m/s did not converge "
+                         f"({gait.status}: {gait.info['message']})")
+    gait.info["total_wall_time_s"] = time.perf_counter() - start
+    return gait
+
+
+def gait_events(time_s: np.ndarray, grf: np.ndarray, weight_n: float,
+                threshold_bw: float = 0.02) -> dict[str, GaitEvents]:
+    """Heel strikes and toe-offs (s) from vertical contact forces (8 × n rows of F_x, F_z).
+
+    A leg is in stance while its heel + toe vertical force exceeds ``threshold_bw`` body
+    weights; crossing times are interpolated linearly between samples.
+    """
+    events = {}
+    for side, (heel, toe) in (("r", (1, 3)), ("l", (5, 7))):
+        load = (grf[heel] + grf[toe]) / weight_n - threshold_bw
+        strikes, offs = [], []
+        for k in range(len(load) - 1):
+            if (load[k] <= 0) != (load[k + 1] <= 0):
+                crossing = time_s[k] + (time_s[k + 1] - time_s[k]) * load[k] / (
+                    load[k] - load[k + 1])
+                (strikes if load[k + 1] > 0 else offs).append(crossing)
+        events[side] = GaitEvents(np.array(strikes), np.array(offs))
+    return events
+
+
+def periodic_trial(model: GaitModel, gait: PeriodicGait, participant, cycles: int = 5) -> Trial:
+    """A steady walking trial made of ``cycles`` full gait cycles of a periodic gait.
+
+    Half cycles alternate with their mirror image; the truth records the source gait.
+    """
+    q_parts, v_parts, grf_parts, times = [], [], [], []
+    half = gait.half_cycle_s
+    nodes = gait.q.shape[1]
+    for k in range(2 * cycles):
+        q = gait.q if k % 2 == 0 else mirror(gait.q)
+        v = gait.v if k % 2 == 0 else mirror(gait.v)
+        grf = gait.grf if k % 2 == 0 else gait.grf[[4, 5, 6, 7, 0, 1, 2, 3]]
+        keep = slice(0 if k == 0 else 1, nodes)  # the last node of a half equals the next first
+        q_parts.append(q[:, keep])
+        v_parts.append(v[:, keep])
+        grf_parts.append(grf[:, keep])
+        times.append(gait.time_s[keep] + k * half)
+    time_s = np.concatenate(times)
+    q, grf = np.hstack(q_parts), np.hstack(grf_parts)
+    events = gait_events(time_s, grf, model.mass_kg * GRAVITY_MPS2)
+    belt = np.full(time_s.shape, gait.belt_speed_mps)
+    truth = {"kind": "periodic gait (predictive simulation, minimum effort)",
+             "belt_speed_mps": gait.belt_speed_mps, "half_cycle_s": half,
+             "grf": {"time_s": time_s, "forces": grf.T}}
+    return Trial(participant, time_s, belt, q.T, events, truth=truth,
+                 name=f"{participant.name}_periodic_{gait.belt_speed_mps:.1f}")
