@@ -93,6 +93,7 @@ def swing_leg_ik(x, z, trunk, thigh_m: float, shank_m: float):
     reach2 = x * x + z * z
     cos_knee = (reach2 - thigh_m**2 - shank_m**2) / (2 * thigh_m * shank_m)
     cos_knee = _smooth_min(cos_knee, 1.0 - 1e-3, 1e-4)
+    cos_knee = -_smooth_min(-cos_knee, 1.0 - 1e-3, 1e-4)
     knee = ca.acos(cos_knee)
     thigh = ca.atan2(x, -z) + ca.atan2(shank_m * ca.sin(knee), thigh_m + shank_m * ca.cos(knee))
     return thigh + trunk, knee

@@ -28,6 +28,7 @@ from .urdf import JOINT_LIMITS_RAD
 TORQUE_SCALE_NM = 100.0
 ACCELERATION_WEIGHT = 0.01
 FORCE_RATE_WEIGHT = 0.1
+SLIP_WEIGHT = 10.0
 
 
 def typical_cadence_steps_per_min(speed_mps: float) -> float:
@@ -123,6 +124,7 @@ def solve_periodic_gait(
     half_cycle_s: float | None = -1.0,
     acceleration_weight: float = ACCELERATION_WEIGHT,
     force_rate_weight: float = FORCE_RATE_WEIGHT,
+    slip_weight: float = SLIP_WEIGHT,
 ) -> PeriodicGait:
     """Solve one periodic-gait NLP at ``belt_speed_mps``; warm-started from ``guess`` if given.
 
@@ -166,9 +168,19 @@ def solve_periodic_gait(
     smoothness = acceleration_weight * ca.sumsqr(acceleration / GRAVITY_MPS2) / (nodes - 1)
     # Penalising the rate of change of the vertical contact forces (in body weights per 0.1 s)
     # keeps heel strikes from producing impact spikes on the stiff contact model.
-    forces = model.contact_forces.map(nodes, "serial")(q, v, belt)
-    vertical_rate = (forces[1, 1:] - forces[1, :-1]) / h * (0.1 / (model.mass_kg * GRAVITY_MPS2))
+    weight = model.mass_kg * GRAVITY_MPS2
+    points = 4
+    forces = model.contact_forces.map(nodes, "serial")(q, v, belt)  # 2 × (4 N), node-major
+    vertical = ca.reshape(forces[1, :], points, nodes)
+    vertical_rate = (vertical[:, 1:] - vertical[:, :-1]) / h * (0.1 / weight)
     smoothness = smoothness + force_rate_weight * ca.sumsqr(vertical_rate) / (nodes - 1)
+    # Power dissipated by sliding feet (body weight × m/s): without it the optimiser drags the
+    # swing foot lightly along the belt instead of lifting it.
+    _, velocities = model.contact_kinematics.map(nodes, "serial")(q, v)
+    slip = ca.reshape(velocities[0, :], points, nodes) + ca.repmat(belt, points, 1)
+    friction = ca.reshape(forces[0, :], points, nodes)
+    sliding = -ca.sum1(ca.sum2(friction * slip)) / (nodes * weight)
+    smoothness = smoothness + slip_weight * sliding
     zeros = np.zeros(g.shape[0])
     nlp = NLP(x=x, f=effort + smoothness, g=g, lbx=lbx, ubx=ubx, x0=x_start, lbg=zeros,
               ubg=zeros, name="periodic_gait")
@@ -214,21 +226,34 @@ def periodic_gait(
 
 
 def gait_events(time_s: np.ndarray, grf: np.ndarray, weight_n: float,
-                threshold_bw: float = 0.02) -> dict[str, GaitEvents]:
+                threshold_bw: float = 0.05, minimum_phase_s: float = 0.05
+                ) -> dict[str, GaitEvents]:
     """Heel strikes and toe-offs (s) from vertical contact forces (8 × n rows of F_x, F_z).
 
-    A leg is in stance while its heel + toe vertical force exceeds ``threshold_bw`` body
-    weights; crossing times are interpolated linearly between samples.
+    A leg is in stance while its heel + toe vertical force exceeds ``threshold_bw`` body weights
+    (the smooth contact model has a force tail of a few newtons above the ground); stance or
+    swing spells shorter than ``minimum_phase_s`` are contact chatter and are merged into their
+    neighbours. Crossing times are interpolated linearly between samples.
     """
     events = {}
     for side, (heel, toe) in (("r", (1, 3)), ("l", (5, 7))):
         load = (grf[heel] + grf[toe]) / weight_n - threshold_bw
-        strikes, offs = [], []
+        crossings = []  # (time, is_strike)
         for k in range(len(load) - 1):
             if (load[k] <= 0) != (load[k + 1] <= 0):
                 crossing = time_s[k] + (time_s[k + 1] - time_s[k]) * load[k] / (
                     load[k] - load[k + 1])
-                (strikes if load[k + 1] > 0 else offs).append(crossing)
+                crossings.append((crossing, bool(load[k + 1] > 0)))
+        merged = True
+        while merged:  # drop the shortest spell below the minimum, one at a time
+            merged = False
+            gaps = [b[0] - a[0] for a, b in zip(crossings, crossings[1:], strict=False)]
+            if gaps and min(gaps) < minimum_phase_s:
+                i = int(np.argmin(gaps))
+                del crossings[i:i + 2]
+                merged = True
+        strikes = [t for t, is_strike in crossings if is_strike]
+        offs = [t for t, is_strike in crossings if not is_strike]
         events[side] = GaitEvents(np.array(strikes), np.array(offs))
     return events
 
