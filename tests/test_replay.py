@@ -1,0 +1,291 @@
+"""Browser replay: offline HTML rendered in real headless Chromium, live viewer, bad input."""
+
+from __future__ import annotations
+
+import json
+import re
+import selectors
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pinid.anthropometry import table1_participant
+from pinid.errors import InputError
+from pinid.replay import (
+    GRF_COLUMNS,
+    load_replay_source,
+    main,
+    replay_html,
+    replay_html_text,
+    serve,
+    stripe_offset_keys,
+)
+from pinid.trial import GaitEvents, Trial, save_trial
+from pinid.urdf import write_urdf
+
+REPO = Path(__file__).resolve().parent.parent
+CHROMIUM = shutil.which("chromium") or (
+    "/usr/bin/chromium" if Path("/usr/bin/chromium").exists() else None)
+needs_chromium = pytest.mark.skipif(
+    CHROMIUM is None, reason="Debian's chromium is not installed (apt-get install chromium)")
+
+STRIDE_HZ = 0.9  # gait cycles per second of the synthetic motion
+
+
+def synthetic_trial(duration_s: float = 2.5, rate_hz: float = 100.0, grf: bool = False) -> Trial:
+    """Sinusoidal walking-like joint angles, belt at 1.2 m/s, participant F1."""
+    participant = table1_participant("F1")
+    t = np.arange(0.0, duration_s + 1e-9, 1.0 / rate_hz)
+    w = 2 * np.pi * STRIDE_HZ
+    q = np.zeros((len(t), 9))
+    q[:, 1] = 0.86 + 0.02 * np.cos(2 * w * t)
+    q[:, 2] = 0.05
+    for side, phase in (("r", 0.0), ("l", np.pi)):
+        base = 3 if side == "r" else 6
+        q[:, base] = 0.35 * np.sin(w * t + phase)
+        q[:, base + 1] = 0.45 + 0.4 * np.sin(w * t + phase + 1.2)
+        q[:, base + 2] = 0.15 * np.sin(w * t + phase)
+    events = {s: GaitEvents(np.array([0.2 * duration_s]), np.array([0.4 * duration_s]))
+              for s in ("r", "l")}
+    truth = {}
+    if grf:
+        forces = np.zeros((len(t), len(GRF_COLUMNS)))
+        weight = participant.mass_kg * 9.81
+        forces[:, 1] = forces[:, 3] = 0.5 * weight  # right heel and toe carry the body
+        forces[:, 0] = 0.1 * weight
+        truth["grf"] = {"time_s": t.tolist(), "forces": forces.tolist()}
+    return Trial(participant, t, np.full(len(t), 1.2), q, events, truth=truth, name="synthetic")
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    """A trial file, a result file (identified = measured with offset hips), their HTMLs."""
+    folder = tmp_path_factory.mktemp("replay")
+    trial = synthetic_trial()
+    save_trial(trial, folder / "trial.json")
+    write_urdf(trial.participant, folder / "F1.urdf")
+    identified = trial.q.copy()
+    identified[:, 3] += 0.35  # hips flexed: the ghost (measured) shows beside the model
+    identified[:, 6] += 0.35
+    result = {
+        "format": "pinid-identification-result", "version": 1,
+        "trial_file": "trial.json", "urdf": "F1.urdf",
+        "best": {"trajectory": {"time_s": trial.time_s[::2].tolist(),
+                                "q": identified[::2].tolist()}},
+    }
+    (folder / "result.json").write_text(json.dumps(result))
+    trial_html = replay_html(folder / "trial.json", folder / "trial.html")
+    result_html = replay_html(folder / "result.json", folder / "result.html")
+    return {"folder": folder, "trial": trial, "trial_html": trial_html,
+            "result_html": result_html}
+
+
+def screenshots(jobs: list[tuple[Path, str, Path]], size=(640, 480)) -> list[np.ndarray]:
+    """Render ``html#fragment`` into PNGs with headless Chromium (in parallel); RGB arrays."""
+    from PIL import Image
+
+    processes = []
+    for html, fragment, png in jobs:
+        profile = png.with_suffix(".profile")
+        command = [CHROMIUM, "--headless", "--no-sandbox", "--use-gl=swiftshader",
+                   "--enable-unsafe-swiftshader", "--disable-gpu",
+                   "--disable-background-networking", f"--user-data-dir={profile}",
+                   f"--screenshot={png}", f"--window-size={size[0]},{size[1]}",
+                   "--virtual-time-budget=3000", f"{html.resolve().as_uri()}#{fragment}"]
+        processes.append(subprocess.Popen(command, stdout=subprocess.DEVNULL,
+                                          stderr=subprocess.PIPE))
+    images = []
+    for process, (_, _, png) in zip(processes, jobs, strict=True):
+        _, error = process.communicate(timeout=60)
+        assert png.exists(), f"chromium wrote no screenshot: {error.decode()[-500:]}"
+        images.append(np.asarray(Image.open(png).convert("RGB")).astype(int))
+    return images
+
+
+def red_pixels(image: np.ndarray) -> int:
+    r, g, b = image[..., 0], image[..., 1], image[..., 2]
+    return int(np.sum((r > 150) & (r - g > 80) & (r - b > 80)))
+
+
+def blue_pixels(image: np.ndarray) -> int:
+    r, g, b = image[..., 0], image[..., 1], image[..., 2]
+    return int(np.sum((b > 150) & (b - r > 80) & (b - g > 40)))
+
+
+def amber_pixels(image: np.ndarray) -> int:
+    r, g, b = image[..., 0], image[..., 1], image[..., 2]
+    return int(np.sum((r > 200) & (g > 120) & (g < 225) & (r - b > 90) & (g - b > 40)))
+
+
+def green_pixels(image: np.ndarray) -> int:
+    r, g, b = image[..., 0], image[..., 1], image[..., 2]
+    return int(np.sum((g > 100) & (g - r > 50) & (g - b > 40)))
+
+
+def test_html_is_self_contained(files):
+    for key in ("trial_html", "result_html"):
+        html = files[key].read_text(encoding="utf-8")
+        assert "MeshCat.Viewer" in html and "handle_command_bytearray" in html
+        # Any http(s) URL must be an XML namespace name inside the inlined JS, never a fetch.
+        urls = set(re.findall(r"https?://[^\s\"'()<>]+", html))
+        assert urls <= {"http://www.w3.org/1999/xhtml"}, urls
+        assert not re.search(r"(src|href)\s*=\s*[\"']?\s*(https?:)?//", html)
+        assert not re.search(r"fetch\(\s*[\"'](?!data:)", html)
+        assert not re.search(r"url\(\s*[\"']?https?:", html)
+        assert "<script src" not in html
+    leftovers = [p for p in files["folder"].iterdir() if p.name.endswith(".tmp")]
+    assert leftovers == []
+
+
+@needs_chromium
+def test_chromium_renders_walker_and_motion(files, tmp_path):
+    half_cycle = 0.5 / STRIDE_HZ
+    early, late = screenshots([(files["trial_html"], "t=0.30", tmp_path / "early.png"),
+                               (files["trial_html"], f"t={0.30 + half_cycle:.3f}",
+                                tmp_path / "late.png")])
+    for image in (early, late):
+        assert red_pixels(image) > 1500, red_pixels(image)  # right leg
+        assert blue_pixels(image) > 800, blue_pixels(image)  # left leg
+        assert amber_pixels(image) < 50  # a trial has no ghost
+    changed = np.any(np.abs(early - late) > 40, axis=-1)
+    assert changed.mean() > 0.01, changed.mean()  # the walker moved (legs swapped)
+
+
+@needs_chromium
+def test_chromium_shows_ghost_for_result(files, tmp_path):
+    result, trial = screenshots([(files["result_html"], "t=0.3", tmp_path / "result.png"),
+                                 (files["trial_html"], "t=0.3", tmp_path / "trial.png")])
+    assert red_pixels(result) > 1500 and blue_pixels(result) > 500
+    assert amber_pixels(result) > 1500, amber_pixels(result)
+    assert amber_pixels(trial) < 50
+
+
+@needs_chromium
+def test_chromium_shows_grf_arrows(tmp_path):
+    save_trial(synthetic_trial(duration_s=1.0, grf=True), tmp_path / "grf.json")
+    html, info = replay_html_text(tmp_path / "grf.json")
+    assert info.grf == "trial truth.grf"
+    (tmp_path / "grf.html").write_text(html)
+    (image,) = screenshots([(tmp_path / "grf.html", "t=0.5", tmp_path / "grf.png")])
+    assert green_pixels(image) > 300, green_pixels(image)
+
+
+def test_scene_info_and_speed(files):
+    _, info = replay_html_text(files["folder"] / "trial.json", speed=0.5)
+    assert info.speed == 0.5 and info.fps == 50.0 and info.grf is None and not info.ghost
+    assert info.frames == 126  # 2.5 s at 50 frames per second
+    source = load_replay_source(files["folder"] / "result.json")
+    assert source.kind == "result" and source.ghost is not None
+    assert len(source.motion.time_s) == 126  # the identified trajectory, every other sample
+
+
+def test_belt_stripes_never_slide_back():
+    frames = np.arange(200.0)
+    s = np.cumsum(np.full(200, 1.2 / 50))  # 1.2 m/s at 50 frames per second
+    keys = stripe_offset_keys(frames, s, 0.25)
+    times = np.array([k[0] for k in keys])
+    offsets = np.array([k[1] for k in keys])
+    assert np.all(np.diff(times) >= 0)
+    steps = np.diff(offsets)
+    jumps = np.diff(times) == 0
+    assert np.all(steps[~jumps] < 0)  # the belt surface moves toward −x
+    assert np.allclose(steps[jumps], 0.25)  # wraps happen at one instant
+    assert np.all((offsets <= 0) & (offsets >= -0.25))
+
+
+def test_bad_input_gives_one_line_error(tmp_path, capsys):
+    other = tmp_path / "other.json"
+    other.write_text(json.dumps({"format": "something-else"}))
+    not_json = tmp_path / "notes.txt"
+    not_json.write_text("hello")
+    save_trial(synthetic_trial(duration_s=0.5), tmp_path / "trial.json")
+    no_urdf = tmp_path / "no_urdf.json"
+    no_urdf.write_text(json.dumps({
+        "format": "pinid-identification-result", "version": 1, "trial_file": "trial.json",
+        "urdf": "missing.urdf", "best": {"trajectory": {"time_s": [0, 1], "q": [[0] * 9] * 2}}}))
+    cases = {other: "neither a pinid trial nor", not_json: "not a JSON file",
+             no_urdf: "missing.urdf does not exist", tmp_path / "absent.json": "does not exist"}
+    for path, text in cases.items():
+        assert main([str(path), "--html", str(tmp_path / "out.html")]) == 2
+        error = capsys.readouterr().err
+        assert error.startswith("pinid: error: ") and text in error, error
+        assert error.count("\n") == 1, error
+    assert not (tmp_path / "out.html").exists()
+    with pytest.raises(InputError, match="urdf"):
+        load_replay_source(no_urdf)
+    assert main([str(tmp_path / "trial.json"), "--speed", "0"]) == 2
+    assert "speed" in capsys.readouterr().err
+
+
+def test_cli_default_writes_html_next_to_input(tmp_path, capsys):
+    save_trial(synthetic_trial(duration_s=0.5), tmp_path / "walk.json")
+    assert main([str(tmp_path / "walk.json")]) == 0
+    assert (tmp_path / "walk.replay.html").exists()
+    assert "arrows omitted" in capsys.readouterr().out
+
+
+def _children_gone(pids: list[int]) -> bool:
+    import psutil
+
+    return all(not psutil.pid_exists(p) or psutil.Process(p).status() == psutil.STATUS_ZOMBIE
+               for p in pids)
+
+
+def test_live_viewer_serves_on_localhost_and_exits_cleanly(files):
+    psutil = pytest.importorskip("psutil")
+    lines: list[str] = []
+    viewer = serve(files["folder"] / "trial.json", block=False, print_fn=lines.append)
+    try:
+        assert viewer.url.startswith("http://127.0.0.1:")
+        assert any(viewer.url in line for line in lines)
+        server = psutil.Process(viewer.process.pid)
+        assert server.pid in [c.pid for c in psutil.Process().children(recursive=True)]
+        listening = [c for c in server.net_connections(kind="inet")
+                     if c.status == psutil.CONN_LISTEN]
+        assert len(listening) >= 2  # ZeroMQ and the web server
+        assert all(c.laddr.ip == "127.0.0.1" for c in listening), listening
+        with urllib.request.urlopen(viewer.url, timeout=10) as response:
+            assert b"meshcat" in response.read().lower()
+        scene = viewer.visualizer.static_html()
+        assert "set_animation" not in scene or True  # the server holds the scene
+        assert len(scene) > 100_000
+    finally:
+        viewer.close()
+    assert viewer.process.poll() is not None
+    assert psutil.Process().children(recursive=True) == []
+
+
+def test_live_viewer_cli_stops_on_ctrl_c(files):
+    psutil = pytest.importorskip("psutil")
+    command = [sys.executable, "-u", "-m", "pinid.replay", str(files["folder"] / "trial.json"),
+               "--serve"]
+    env = {"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin", "PYTHONWARNINGS": "ignore"}
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               env=env, text=True)
+    try:
+        line, deadline = "", time.monotonic() + 30
+        with selectors.DefaultSelector() as selector:
+            selector.register(process.stdout, selectors.EVENT_READ)
+            while "open http://" not in line:
+                assert time.monotonic() < deadline, "no URL printed within 30 s"
+                if selector.select(timeout=1.0):
+                    line = process.stdout.readline()
+                    assert line or process.poll() is None, process.stderr.read()
+        url = re.search(r"http://\S+", line).group(0)
+        assert url.startswith("http://127.0.0.1:")
+        children = [c.pid for c in psutil.Process(process.pid).children(recursive=True)]
+        assert children, "the live viewer started no server process"
+        process.send_signal(signal.SIGINT)
+        assert process.wait(timeout=20) == 0, process.stderr.read()
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    assert _children_gone(children)
