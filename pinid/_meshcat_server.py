@@ -35,6 +35,8 @@ def main() -> int:
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, stop)
+    # Ctrl-C in a terminal reaches the whole process group; the parent decides when to stop.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     bridge = LocalBridge(host=LOCALHOST)
     print(f"zmq_url={bridge.zmq_url}")
     print(f"web_url={bridge.web_url}")

@@ -36,6 +36,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 import warnings
 import xml.etree.ElementTree as ET
@@ -74,6 +75,7 @@ BELT_WIDTH_M = 0.6
 BELT_THICKNESS_M = 0.03
 
 GHOST_RGBA = (1.0, 0.62, 0.0, 0.45)
+GHOST_BEHIND_M = 0.03
 GRF_RGB = (0.10, 0.65, 0.20)
 BELT_RGB = (0.22, 0.22, 0.24)
 STRIPE_RGB = (0.92, 0.92, 0.88)
@@ -192,24 +194,64 @@ def _source_from_result(data: dict, base_dir: Path, name: str) -> ReplaySource:
     if not isinstance(best, dict):
         raise InputError("best", "is missing", "an object with the identified trajectory")
     time_s, q = _series("best.trajectory", best.get("trajectory"), 9)
-    grf = None
+    belt_t, belt_v = np.asarray(trial.time_s, float), np.asarray(trial.belt_speed_mps, float)
     if best.get("grf") is not None:
         grf_t, forces = _series("best.grf", best["grf"], len(GRF_COLUMNS))
         grf = ForceSeries(grf_t, forces, "result best.grf")
+    else:
+        contact = _contact_parameters(data.get("contact"))
+        forces = model_grf(urdf, Motion(time_s, q), np.interp(time_s, belt_t, belt_v), contact)
+        grf = ForceSeries(time_s, forces, "contact model on the identified motion")
     return ReplaySource(
         participant=trial.participant, urdf=urdf, motion=Motion(time_s, q),
-        belt_time_s=np.asarray(trial.time_s, float),
-        belt_speed_mps=np.asarray(trial.belt_speed_mps, float),
+        belt_time_s=belt_t, belt_speed_mps=belt_v,
         ghost=Motion(np.asarray(trial.time_s, float), np.asarray(trial.q, float)),
         grf=grf, title=f"pinid replay: identification {name} (ghost: measured)", kind="result")
+
+
+def _contact_parameters(data: Any):
+    from .contact import ContactParameters
+
+    if data is None:
+        return ContactParameters()
+    if not isinstance(data, dict):
+        raise InputError("contact", "is not an object", "ContactParameters fields")
+    try:
+        return ContactParameters(**data)
+    except TypeError as error:
+        raise InputError("contact", str(error), "ContactParameters fields") from None
+
+
+def model_grf(urdf: str, motion: Motion, belt_speed_mps: np.ndarray, contact=None) -> np.ndarray:
+    """Contact-model forces (n × 8, :data:`GRF_COLUMNS`) along a model motion (N).
+
+    Velocities are backward differences, as in the backward-Euler collocation, so along an
+    identified trajectory these are (to that discretisation) the forces the model applied. Do
+    not use this on measured angles: the penetration of noisy kinematics is meaningless.
+    """
+    from .contact import contact_force
+
+    kin = Kinematics(urdf, ())
+    points = np.array([kin.placements(qk)[1] for qk in motion.q])  # n × 4 × 3
+    dt = np.diff(motion.time_s)[:, None, None]
+    velocity = np.diff(points, axis=0) / dt
+    velocity = np.concatenate([velocity[:1], velocity], axis=0)
+    belt = np.repeat(np.asarray(belt_speed_mps, float)[:, None], len(CONTACT_FRAMES), axis=1)
+    fx, fz = contact_force(points[..., 2], velocity[..., 2], velocity[..., 0], belt,
+                           contact or _contact_parameters(None))
+    forces = np.empty((len(motion.time_s), len(GRF_COLUMNS)))
+    forces[:, 0::2] = np.asarray(fx, float).reshape(belt.shape)
+    forces[:, 1::2] = np.asarray(fz, float).reshape(belt.shape)
+    return forces
 
 
 def load_replay_source(source: Any, base_dir: str | os.PathLike | None = None) -> ReplaySource:
     """What to replay, from a trial/result file path, a ``Trial``, a result dict or a source.
 
-    Ground reaction forces come from the result's ``best.grf`` or, for a trial, from
-    ``truth.grf``; when neither is stored the arrows are omitted (forces are not estimated from
-    kinematics: with measured angles the contact model's penetration is meaningless).
+    Ground reaction forces come from the result's ``best.grf`` (else the contact model along the
+    identified motion, :func:`model_grf`, with the result's ``contact`` parameters or the
+    defaults) or, for a trial, from ``truth.grf``; a trial without stored forces gets no arrows
+    (the contact model on measured angles would be meaningless).
     ``base_dir`` resolves relative paths of a result dict (default: the current folder).
     """
     from .trial import Trial, trial_from_dict
@@ -469,7 +511,10 @@ def build_scene(vis: meshcat.Visualizer, source: ReplaySource, speed: float = 1.
     draw_body(root["model"], None)
     has_ghost = source.ghost is not None
     if has_ghost:
-        draw_body(root["ghost"], GHOST_RGBA[3], GHOST_RGBA)
+        # Drawn slightly behind the model (+y, away from the camera; y is visual only in this
+        # planar model) so that where the motions agree the opaque model stays in front.
+        root["ghost_offset"].set_transform(_translation(0.0, GHOST_BEHIND_M, 0.0))
+        draw_body(root["ghost_offset"]["ghost"], GHOST_RGBA[3], GHOST_RGBA)
 
     # Treadmill: dark belt (top surface at z = 0), light stripes wrapping its top and sides.
     belt = root["treadmill"]
@@ -514,7 +559,7 @@ def build_scene(vis: meshcat.Visualizer, source: ReplaySource, speed: float = 1.
         if ghost_q is not None:
             ghost_placements, _ = kin.placements(ghost_q[k])
             for link, placement in zip(links, ghost_placements, strict=True):
-                frame[f"pinid/ghost/{link}"].set_transform(placement)
+                frame[f"pinid/ghost_offset/ghost/{link}"].set_transform(placement)
         if forces is not None:
             for j, name in enumerate(CONTACT_FRAMES):
                 fx, fz = forces[k, 2 * j], forces[k, 2 * j + 1]
@@ -523,7 +568,8 @@ def build_scene(vis: meshcat.Visualizer, source: ReplaySource, speed: float = 1.
                 matrix[:3, 3] = contacts[j]
                 node = frame[f"pinid/grf/{name}"]
                 node.set_transform(matrix)
-                node.set_property("scale", "vector3", [1.0, max(length, 1e-4), 1.0])
+                scale = [1.0, length, 1.0] if length > 1e-3 else [1e-4, 1e-4, 1e-4]
+                node.set_property("scale", "vector3", scale)
     vis.set_animation(animation, play=True, repetitions=10**6 if loop else 1)
     return SceneInfo(duration_s=t1 - t0, frames=n_frames, fps=fps, speed=speed, ghost=has_ghost,
                      grf=None if grf is None else grf.origin, camera_distance_m=distance)
@@ -728,34 +774,43 @@ def serve(source: Any, speed: float = 1.0, fps: float = DEFAULT_FPS, block: bool
             print(text, flush=True)
     source = load_replay_source(source)
     _check_speed(speed)
+    if not block:
+        return _start_viewer(source, speed, fps, open_browser, print_fn)
+    handle_term = threading.current_thread() is threading.main_thread()
+    if handle_term:
+        previous = signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+    viewer = None
+    try:
+        viewer = _start_viewer(source, speed, fps, open_browser, print_fn)
+        print_fn("Press Ctrl-C to stop the viewer.")
+        while viewer.process.poll() is None:
+            time.sleep(0.2)
+        raise PinidError("the meshcat server stopped unexpectedly")
+    except KeyboardInterrupt:
+        print_fn("Viewer stopped.")
+    finally:
+        if viewer is not None:
+            viewer.close()
+        if handle_term:
+            signal.signal(signal.SIGTERM, previous)
+    return None
+
+
+def _raise_keyboard_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _start_viewer(source: ReplaySource, speed, fps, open_browser, print_fn) -> LiveViewer:
     viewer = LiveViewer()
     try:
         info = build_scene(viewer.visualizer, source, speed=speed, fps=fps)
         print_fn(f"Replay ({source.kind}, {info.duration_s:.2f} s): open {viewer.url}")
         if open_browser:
             viewer.visualizer.open()
-        if not block:
-            return viewer
-        print_fn("Press Ctrl-C to stop the viewer.")
-        previous = signal.getsignal(signal.SIGTERM)
-
-        def on_term(signum, frame):
-            raise KeyboardInterrupt
-
-        signal.signal(signal.SIGTERM, on_term)
-        try:
-            while viewer.process.poll() is None:
-                time.sleep(0.2)
-            raise PinidError("the meshcat server stopped unexpectedly")
-        except KeyboardInterrupt:
-            print_fn("Viewer stopped.")
-        finally:
-            signal.signal(signal.SIGTERM, previous)
-        viewer.close()
-        return None
     except BaseException:
         viewer.close()
         raise
+    return viewer
 
 
 # --------------------------------------------------------------------------------------------

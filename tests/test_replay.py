@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import re
 import selectors
 import shutil
@@ -183,6 +184,7 @@ def test_scene_info_and_speed(files):
     assert info.frames == 126  # 2.5 s at 50 frames per second
     source = load_replay_source(files["folder"] / "result.json")
     assert source.kind == "result" and source.ghost is not None
+    assert source.grf.origin == "contact model on the identified motion"
     assert len(source.motion.time_s) == 126  # the identified trajectory, every other sample
 
 
@@ -254,7 +256,6 @@ def test_live_viewer_serves_on_localhost_and_exits_cleanly(files):
         with urllib.request.urlopen(viewer.url, timeout=10) as response:
             assert b"meshcat" in response.read().lower()
         scene = viewer.visualizer.static_html()
-        assert "set_animation" not in scene or True  # the server holds the scene
         assert len(scene) > 100_000
     finally:
         viewer.close()
@@ -262,13 +263,15 @@ def test_live_viewer_serves_on_localhost_and_exits_cleanly(files):
     assert psutil.Process().children(recursive=True) == []
 
 
-def test_live_viewer_cli_stops_on_ctrl_c(files):
+@pytest.mark.parametrize("stop", ["ctrl-c", "sigterm"])
+def test_live_viewer_cli_stops_cleanly(files, stop):
+    """Ctrl-C (SIGINT to the whole process group, as a terminal does) or SIGTERM."""
     psutil = pytest.importorskip("psutil")
     command = [sys.executable, "-u", "-m", "pinid.replay", str(files["folder"] / "trial.json"),
                "--serve"]
     env = {"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin", "PYTHONWARNINGS": "ignore"}
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               env=env, text=True)
+                               env=env, text=True, start_new_session=True)
     try:
         line, deadline = "", time.monotonic() + 30
         with selectors.DefaultSelector() as selector:
@@ -282,10 +285,67 @@ def test_live_viewer_cli_stops_on_ctrl_c(files):
         assert url.startswith("http://127.0.0.1:")
         children = [c.pid for c in psutil.Process(process.pid).children(recursive=True)]
         assert children, "the live viewer started no server process"
-        process.send_signal(signal.SIGINT)
+        if stop == "ctrl-c":
+            os.killpg(process.pid, signal.SIGINT)
+        else:
+            process.send_signal(signal.SIGTERM)
         assert process.wait(timeout=20) == 0, process.stderr.read()
+        assert "Viewer stopped." in process.stdout.read()
     finally:
         if process.poll() is None:
             process.kill()
             process.wait()
     assert _children_gone(children)
+
+
+_PROBE = """<script>
+(function () {
+  function probe() {
+    var animator = viewer.animator;
+    if (!animator.actions.length) { setTimeout(probe, 10); return; }
+    animator.pause();
+    var path = ["meshcat", "pinid", "treadmill", "stripes"];
+    var node = viewer.scene_tree.find(path).object, out = [];
+    for (var i = 0; i < %(n)d; i++) {
+      animator.seek(i * %(step)r);
+      out.push(node.position.x);
+    }
+    document.title = "PROBE" + JSON.stringify(out);
+  }
+  probe();
+})();
+</script>"""
+
+
+@needs_chromium
+def test_chromium_belt_moves_at_belt_speed(files, tmp_path):
+    """In the browser, the stripes' offset is −(∫ v_belt dt mod spacing), wraps included."""
+    n, step = 40, 0.0537
+    html = files["trial_html"].read_text(encoding="utf-8")
+    probe = tmp_path / "probe.html"
+    probe.write_text(html.replace("</body>", _PROBE % {"n": n, "step": step} + "</body>"))
+    command = [CHROMIUM, "--headless", "--no-sandbox", "--use-gl=swiftshader",
+               "--enable-unsafe-swiftshader", "--disable-gpu", "--disable-background-networking",
+               f"--user-data-dir={tmp_path / 'profile'}", "--virtual-time-budget=3000",
+               "--dump-dom", probe.resolve().as_uri()]
+    dom = subprocess.run(command, capture_output=True, text=True, timeout=60).stdout
+    match = re.search(r"PROBE(\[[^\]]*\])", dom)
+    assert match, dom[-300:]
+    offsets = np.array(json.loads(match.group(1)))
+    expected = -np.mod(1.2 * step * np.arange(n), 0.25)
+    error = np.abs(offsets - expected)
+    error = np.minimum(error, np.abs(error - 0.25))  # at a wrap either limit is right
+    assert np.max(error) < 2e-3, np.column_stack([offsets, expected])
+
+
+def test_result_without_grf_gets_contact_model_forces(tmp_path):
+    from pinid.replay import Motion, model_grf
+    from pinid.urdf import urdf_string
+
+    participant = table1_participant("F1")
+    q = np.zeros((3, 9))
+    q[:, 1] = participant.leg_length_m - 0.004  # feet flat, 4 mm into the belt
+    forces = model_grf(urdf_string(participant), Motion(np.array([0.0, 0.02, 0.04]), q),
+                       np.zeros(3))
+    assert np.all(forces[:, 1::2] > 300) and np.all(forces[:, 1::2] < 600)  # K_p · d ≈ 400 N
+    assert np.allclose(forces[:, 0::2], 0.0, atol=1e-6)
