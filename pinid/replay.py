@@ -7,8 +7,9 @@ the fit can be judged by eye. The scene (see :func:`build_scene`):
 * the participant's URDF visual geometry (boxes, cylinders, spheres; materials ``r`` red-ish,
   ``l`` blue-ish, ``trunk``, ``skin``), placed by Pinocchio's forward kinematics;
 * a treadmill belt whose cross stripes move at −v_belt(t) (the integrated recorded belt speed);
-* ground reaction force arrows (green) at the heel and toe points, 1 m per body weight, when
-  forces are available (see :func:`load_replay_source` for where they come from);
+* ground reaction force arrows (green) at the heel and toe points, 1 m per body weight (hidden
+  below 2 %, capped at 3 body weights), when forces are available (see
+  :func:`load_replay_source` for where they come from);
 * a side camera looking along +y at the walker (walking direction to the right), light
   background, meshcat's grid and axes hidden;
 * a meshcat animation at real time (``speed`` scales playback), with meshcat's controls
@@ -69,6 +70,10 @@ DEFAULT_FPS = 50.0
 """Animation frame rate (frames per second of motion); three.js interpolates between frames."""
 
 GRF_METRES_PER_BODY_WEIGHT = 1.0
+GRF_HIDDEN_BELOW_BW = 0.02
+"""Arrows of forces below 2 % of body weight are hidden (the smooth contact model is never 0)."""
+GRF_MAX_BW = 3.0
+"""Longer arrows are drawn at 3 body weights (3 m) so that they stay in the picture."""
 BELT_STRIPE_SPACING_M = 0.25
 BELT_LENGTH_M = 3.0
 BELT_WIDTH_M = 0.6
@@ -563,12 +568,14 @@ def build_scene(vis: meshcat.Visualizer, source: ReplaySource, speed: float = 1.
         if forces is not None:
             for j, name in enumerate(CONTACT_FRAMES):
                 fx, fz = forces[k, 2 * j], forces[k, 2 * j + 1]
-                length = GRF_METRES_PER_BODY_WEIGHT * math.hypot(fx, fz) / weight
-                matrix = _arrow_rotation(fx, fz) if length > 1e-9 else _Y_TO_Z.copy()
+                body_weights = min(math.hypot(fx, fz) / weight, GRF_MAX_BW)
+                matrix = _arrow_rotation(fx, fz) if body_weights > 0 else _Y_TO_Z.copy()
                 matrix[:3, 3] = contacts[j]
                 node = frame[f"pinid/grf/{name}"]
                 node.set_transform(matrix)
-                scale = [1.0, length, 1.0] if length > 1e-3 else [1e-4, 1e-4, 1e-4]
+                length = GRF_METRES_PER_BODY_WEIGHT * body_weights
+                scale = ([1.0, length, 1.0] if body_weights >= GRF_HIDDEN_BELOW_BW
+                         else [1e-4, 1e-4, 1e-4])
                 node.set_property("scale", "vector3", scale)
     vis.set_animation(animation, play=True, repetitions=10**6 if loop else 1)
     return SceneInfo(duration_s=t1 - t0, frames=n_frames, fps=fps, speed=speed, ghost=has_ghost,

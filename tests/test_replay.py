@@ -16,13 +16,20 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import umsgpack
 
+import pinid.replay
 from pinid.anthropometry import table1_participant
 from pinid.errors import InputError
 from pinid.replay import (
     GRF_COLUMNS,
+    InProcessWindow,
+    LiveViewer,
+    Motion,
+    build_scene,
     load_replay_source,
     main,
+    model_grf,
     replay_html,
     replay_html_text,
     serve,
@@ -339,7 +346,6 @@ def test_chromium_belt_moves_at_belt_speed(files, tmp_path):
 
 
 def test_result_without_grf_gets_contact_model_forces(tmp_path):
-    from pinid.replay import Motion, model_grf
     from pinid.urdf import urdf_string
 
     participant = table1_participant("F1")
@@ -349,3 +355,33 @@ def test_result_without_grf_gets_contact_model_forces(tmp_path):
                        np.zeros(3))
     assert np.all(forces[:, 1::2] > 300) and np.all(forces[:, 1::2] < 600)  # K_p · d ≈ 400 N
     assert np.allclose(forces[:, 0::2], 0.0, atol=1e-6)
+
+
+def test_in_process_html_matches_meshcat_server(files):
+    """The offline HTML is byte for byte what meshcat's own server returns for the scene."""
+    class Tee:
+        def __init__(self, *windows):
+            self.windows = windows
+
+        def send(self, command):
+            for window in self.windows:
+                window.send(command)
+
+    source = load_replay_source(files["folder"] / "result.json")
+    local = InProcessWindow()
+    with LiveViewer() as live:
+        tee = Tee(local, live.visualizer.window)
+        build_scene(pinid.replay.meshcat.Visualizer(window=tee), source)
+        assert local.get_scene() == live.visualizer.static_html()
+
+
+def test_speed_scales_the_animation_clock(files):
+    window = InProcessWindow()
+    vis = pinid.replay.meshcat.Visualizer(window=window)
+    build_scene(vis, load_replay_source(files["trial"]), speed=2.0)
+    command = umsgpack.unpackb(window._bridge.tree.animation)
+    fps = {a["clip"]["fps"] for a in command["animations"]}
+    assert fps == {100.0}  # 50 frames per second of motion played at twice real time
+    last = max(k["time"] for a in command["animations"] for t in a["clip"]["tracks"]
+               for k in t["keys"])
+    assert last / 100.0 == pytest.approx(1.25)  # 2.5 s of motion in 1.25 s
