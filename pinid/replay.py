@@ -8,7 +8,7 @@ the fit can be judged by eye. The scene (see :func:`build_scene`):
   ``l`` blue-ish, ``trunk``, ``skin``), placed by Pinocchio's forward kinematics;
 * a treadmill belt whose cross stripes move at −v_belt(t) (the integrated recorded belt speed);
 * ground reaction force arrows (green) at the heel and toe points, 1 m per body weight (hidden
-  below 2 %, capped at 3 body weights), when forces are available (see
+  below 2 %, capped at 2 body weights), when forces are available (see
   :func:`load_replay_source` for where they come from);
 * a side camera looking along +y at the walker (walking direction to the right), light
   background, meshcat's grid and axes hidden;
@@ -72,8 +72,8 @@ DEFAULT_FPS = 50.0
 GRF_METRES_PER_BODY_WEIGHT = 1.0
 GRF_HIDDEN_BELOW_BW = 0.02
 """Arrows of forces below 2 % of body weight are hidden (the smooth contact model is never 0)."""
-GRF_MAX_BW = 3.0
-"""Longer arrows are drawn at 3 body weights (3 m) so that they stay in the picture."""
+GRF_MAX_BW = 2.0
+"""Longer arrows are drawn at 2 body weights (2 m) so that they stay in the picture."""
 BELT_STRIPE_SPACING_M = 0.25
 BELT_LENGTH_M = 3.0
 BELT_WIDTH_M = 0.6

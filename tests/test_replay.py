@@ -385,3 +385,24 @@ def test_speed_scales_the_animation_clock(files):
     last = max(k["time"] for a in command["animations"] for t in a["clip"]["tracks"]
                for k in t["keys"])
     assert last / 100.0 == pytest.approx(1.25)  # 2.5 s of motion in 1.25 s
+
+
+def test_replay_parser_wires_into_the_pinid_cli(tmp_path, capsys):
+    """What main will do: add_replay_parser on pinid.cli's sub-commands, errors via cli.main."""
+    import argparse
+
+    from pinid import cli
+    from pinid.replay import add_replay_parser
+
+    parser = cli.build_parser()
+    commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    add_replay_parser(commands)
+    save_trial(synthetic_trial(duration_s=0.5), tmp_path / "walk.json")
+    args = parser.parse_args(["replay", str(tmp_path / "walk.json"), "--html",
+                              str(tmp_path / "walk.html"), "--speed", "0.5"])
+    assert args.func(args) == 0 and (tmp_path / "walk.html").exists()
+    bad = tmp_path / "bad.json"
+    bad.write_text("{}")
+    args = parser.parse_args(["replay", str(bad)])
+    with pytest.raises(InputError, match="neither a pinid trial nor"):
+        args.func(args)  # cli.main turns this PinidError into one line and exit code 2
