@@ -12,14 +12,16 @@ the fit can be judged by eye. The scene (see :func:`build_scene`):
   :func:`load_replay_source` for where they come from);
 * a side camera looking along +y at the walker (walking direction to the right), light
   background, meshcat's grid and axes hidden;
-* a meshcat animation at real time (``speed`` scales playback), with meshcat's controls
-  (Open Controls → Animations: play, pause, reset, time scrubber, timeScale).
+* a meshcat animation at real time (``speed`` scales playback by scaling the clip's frame rate,
+  so with ``speed`` ≠ 1 meshcat's time scrubber reads playback seconds, i.e. motion seconds /
+  speed), with meshcat's controls (Open Controls → Animations: play, pause, reset, time
+  scrubber, timeScale); the animation loops.
 
 ``replay_html`` writes meshcat's ``static_html()``: one self-contained file (meshcat's viewer
 JavaScript inlined, every scene command a ``data:`` URL, no network, no server). The scene tree
 for it is recorded in process by meshcat's own server code (no subprocess, no port). The HTML
 also understands a URL fragment ``#t=SECONDS``: open ``replay.html#t=2.5`` to start paused at
-2.5 s of the motion (handy for figures; the tests use it to seek).
+2.5 s after the start of the motion (handy for figures; the tests use it to seek).
 
 ``serve`` starts meshcat's ZeroMQ/web server as a child process bound to 127.0.0.1 only (meshcat
 0.3.2's own server listens on all interfaces for HTTP, so pinid runs it through a small wrapper,
