@@ -58,3 +58,12 @@ def get_backend(name_or_backend: str | Backend, **options) -> Backend:
     if key not in _REGISTRY:
         raise UnknownBackendError(name_or_backend)
     return _REGISTRY[key](**options)
+
+
+def _register_builtin():
+    from .sqp_osqp import SqpOsqpBackend
+
+    register_backend("sqp-osqp", SqpOsqpBackend)
+
+
+_register_builtin()

@@ -19,8 +19,9 @@ from backends import problems as P
 BACKENDS = available_backends()
 
 
-def test_registry_lists_ipopt():
+def test_registry_lists_ipopt_and_sqp():
     assert "ipopt" in BACKENDS
+    assert "sqp-osqp" in BACKENDS
 
 
 def test_unknown_backend_lists_names():

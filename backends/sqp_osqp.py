@@ -1,0 +1,987 @@
+"""pinid's own SQP: convexified exact (or Gauss-Newton) Hessian, OSQP subproblems,
+l1 merit line search with second-order correction, elastic mode for infeasible
+linearisations, IPOPT-like scaled KKT termination.
+
+QP at iterate x with multipliers lam (CasADi sign convention, L = f + lam_g'g + lam_x'x):
+
+    min_d  1/2 d'P d + grad_f'd   s.t.  lbg - g <= J d <= ubg - g,   lbx - x <= d <= ubx - x
+
+with P = H(x, lam_g) made positive semidefinite.  One ``osqp.OSQP`` object is set up per
+solve with fixed P/A sparsity patterns; later iterations only ``update`` the values.
+"""
+
+from __future__ import annotations
+
+import time
+import weakref
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+import osqp
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from ._functions import BufferedFunction
+from .base import Backend
+from .nlp import NLP
+from .result import Result, Status, bound_violation
+
+__all__ = ["SqpOsqpBackend"]
+
+OSQP_INF = 1e30
+_SOLVED = "solved"
+
+
+# ============================================================================ model
+class _Model:
+    """CasADi functions and sparsity structures for one NLP (built once, cached)."""
+
+    def __init__(self, nlp: NLP, hessian: str, expand: bool, eig_block_max: int):
+        kind = nlp.symbolic_type
+        x = nlp.x
+        p = nlp.p if nlp.p is not None else kind.sym("p", 0)
+        self.n, self.m = n, m = nlp.n, nlp.m
+        self.p_value = nlp.p_or_empty()
+        f, g = nlp.f, nlp.g
+        lam = kind.sym("lam_g", m)
+        grad = ca.gradient(f, x)
+        jac = ca.jacobian(g, x) if m else kind(0, n)
+
+        def mk(name, ins, outs):
+            fun = ca.Function(f"{nlp.name}_{name}", ins, outs)
+            if expand and kind is ca.MX:
+                try:
+                    fun = fun.expand()
+                except Exception:  # noqa: BLE001 - not expandable (e.g. external calls)
+                    pass
+            return BufferedFunction(fun)
+
+        self.fun_fg = mk("fg", [x, p], [f, g])
+        self.fun_all = mk("fgj", [x, p], [f, grad, g, jac])
+        if hessian == "gauss-newton":
+            r = nlp.residuals
+            jr = ca.jacobian(r, x)
+            hess = ca.triu(2 * ca.mtimes(jr.T, jr))
+            self.fun_hess = mk("hess_gn", [x, p, lam], [hess])
+        else:
+            hess = ca.triu(ca.hessian(f + ca.dot(lam, g), x)[0])
+            self.fun_hess = mk("hess_l", [x, p, lam], [hess])
+        self.hessian = hessian
+        self.eq_rows = np.flatnonzero(nlp.lbg == nlp.ubg)
+        self.fixed = np.flatnonzero(nlp.lbx == nlp.ubx)
+        self.fun_jtj = None
+        self.fun_pfull = None
+        if hessian == "exact":
+            mu = kind.sym("mu")
+            dl = kind.sym("delta")
+            hfull = ca.hessian(f + ca.dot(lam, g), x)[0]
+            aug = kind(n, n)
+            if self.eq_rows.size:
+                je = jac[self.eq_rows.tolist(), :]
+                self.fun_jtj = mk("jtj", [x, p], [ca.triu(ca.mtimes(je.T, je))])
+                aug = aug + ca.mtimes(je.T, je)
+            if self.fixed.size:
+                dfix = np.zeros(n)
+                dfix[self.fixed] = 1.0
+                aug = aug + ca.diag(kind(dfix))
+            pfull = hfull + mu * aug + dl * kind.eye(n)
+            pfull = ca.Function(f"{nlp.name}_pfull", [x, p, lam, mu, dl], [pfull])
+            if expand and kind is ca.MX:
+                try:
+                    pfull = pfull.expand()
+                except Exception:  # noqa: BLE001
+                    pass
+            self.fun_pfull = pfull
+            self._ldl = ca.Linsol(f"{nlp.name}_ldl", "ldl", pfull.sparsity_out(0))
+
+        js = self.fun_all.sparsity_out(3)
+        self.J_indptr = np.asarray(js.colind(), dtype=np.int64)
+        self.J_indices = np.asarray(js.row(), dtype=np.int64)
+        hs = self.fun_hess.sparsity_out(0)
+        self.H_indptr = np.asarray(hs.colind(), dtype=np.int64)
+        self.H_indices = np.asarray(hs.row(), dtype=np.int64)
+        self._build_hessian_structure(eig_block_max)
+
+    # ----------------------------------------------------- convexification layout
+    def _build_hessian_structure(self, eig_block_max: int):
+        n = self.n
+        nnz_h = self.H_indices.size
+        h_cols = np.repeat(np.arange(n), np.diff(self.H_indptr))
+        h_rows = self.H_indices
+        # label H entries 1..nnz so lookups can tell structural entries from absent ones
+        Hlab = sp.csc_matrix(
+            (np.arange(1, nnz_h + 1, dtype=np.int64), h_rows, self.H_indptr), shape=(n, n)
+        )
+        sym = (Hlab + sp.triu(Hlab, 1).T).tocsr()  # full symmetric pattern, labels
+        sym_lookup = _Lookup(sym)
+        if self.hessian == "gauss-newton":
+            n_comp, labels = 1, np.zeros(n, dtype=np.int64)
+            eig_vars: list[np.ndarray] = []
+            shift_vars = [np.arange(n)]
+        else:
+            n_comp, labels = connected_components(sym, directed=False)
+            order = np.argsort(labels, kind="stable")
+            sizes = np.bincount(labels, minlength=n_comp)
+            splits = np.split(order, np.cumsum(sizes)[:-1])
+            eig_vars = [c for c in splits if c.size <= eig_block_max]
+            shift_vars = [c for c in splits if c.size > eig_block_max]
+
+        # P pattern: diagonal, dense upper blocks of eig components, H entries elsewhere
+        rows = [np.arange(n)]
+        cols = [np.arange(n)]
+        groups: dict[int, list[np.ndarray]] = {}
+        for c in eig_vars:
+            groups.setdefault(c.size, []).append(np.sort(c))
+        self.eig_groups = []
+        for s, comps in sorted(groups.items()):
+            V = np.stack(comps)  # K x s (sorted var indices)
+            iu, ju = np.triu_indices(s)
+            rows.append(V[:, iu].ravel())
+            cols.append(V[:, ju].ravel())
+            self.eig_groups.append([V, iu, ju])
+        shift_mask = np.zeros(n, dtype=bool)
+        for c in shift_vars:
+            shift_mask[c] = True
+        h_shift = np.flatnonzero(shift_mask[h_cols])  # H entries inside shift components
+        rows.append(h_rows)  # all H entries (exact Hessian kept for the Finsler path)
+        cols.append(h_cols)
+        if self.fun_jtj is not None:
+            jsp = self.fun_jtj.sparsity_out(0)
+            jt_cols = np.repeat(np.arange(n), np.diff(np.asarray(jsp.colind())))
+            jt_rows = np.asarray(jsp.row(), dtype=np.int64)
+            rows.append(jt_rows)
+            cols.append(jt_cols)
+        r = np.concatenate(rows)
+        c = np.concatenate(cols)
+        pat = sp.csc_matrix((np.ones(r.size), (r, c)), shape=(n, n))
+        pat.sum_duplicates()
+        pat.sort_indices()
+        self.P_indptr = pat.indptr.astype(np.int64)
+        self.P_indices = pat.indices.astype(np.int64)
+        nnz_p = pat.indices.size
+        poslab = _Lookup(sp.csc_matrix(
+            (np.arange(1, nnz_p + 1, dtype=np.int64), self.P_indices, self.P_indptr),
+            shape=(n, n),
+        ))
+
+        def pos(rr, cc):
+            return poslab(rr, cc) - 1
+
+        self.P_diag_pos = pos(np.arange(n), np.arange(n))
+        self.h_all_pos = pos(h_rows, h_cols)
+        self.jtj_pos = pos(jt_rows, jt_cols) if self.fun_jtj is not None else None
+        self.P_cols = np.repeat(np.arange(n), np.diff(self.P_indptr))
+        self.P_offdiag = self.P_indices != self.P_cols
+        for grp in self.eig_groups:
+            V, iu, ju = grp
+            K, s = V.shape
+            rr = np.repeat(V[:, :, None], s, axis=2).ravel()
+            cc = np.repeat(V[:, None, :], s, axis=1).ravel()
+            gather = sym_lookup(rr, cc) - 1  # -1: absent
+            gather[gather < 0] = nnz_h  # sentinel -> appended zero
+            grp.append(gather.reshape(K, s, s))
+            grp.append(pos(V[:, iu].ravel(), V[:, ju].ravel()).reshape(K, iu.size))
+        self.shift_components = [
+            (np.sort(cv), np.flatnonzero(np.isin(h_cols, cv))) for cv in shift_vars
+        ]
+        self.h_shift_idx = h_shift
+        self.h_shift_pos = pos(h_rows[h_shift], h_cols[h_shift])
+        self.nnz_p = nnz_p
+        self.nnz_h = nnz_h
+        self.n_components = n_comp
+        self.max_block = max((V.shape[1] for V, *_ in self.eig_groups), default=0)
+
+    # --------------------------------------------------------------- evaluation
+    def fg(self, x):
+        f, g = self.fun_fg(x, self.p_value)
+        return float(f[0]), g
+
+    def all(self, x):
+        f, gf, g, jnz = self.fun_all(x, self.p_value)
+        return float(f[0]), gf, g, jnz
+
+    def hess(self, x, lam_g):
+        return self.fun_hess(x, self.p_value, lam_g)[0]
+
+    def jtj(self, x):
+        return self.fun_jtj(x, self.p_value)[0]
+
+    def finsler(self, hnz, jtjnz, mu: float, delta: float) -> np.ndarray:
+        """P = H + delta I + mu (J_E'J_E + sum_fixed e_i e_i'): same QP solution on the
+        equality-feasible set (with q shifted), convex iff the reduced Hessian is."""
+        Px = np.zeros(self.nnz_p)
+        Px[self.h_all_pos] += hnz
+        if mu and jtjnz is not None:
+            Px[self.jtj_pos] += mu * jtjnz
+        if mu and self.fixed.size:
+            Px[self.P_diag_pos[self.fixed]] += mu
+        if delta:
+            Px[self.P_diag_pos] += delta
+        return Px
+
+    def psd_checker(self, x, lam_g):
+        """Closure testing H(x, lam_g) + delta I + mu (J_E'J_E + fixed) > 0 by the inertia of
+        a sparse LDL' (CasADi 'ldl'); arguments are converted to DM once."""
+        xd, pd, ld = ca.DM(x), ca.DM(self.p_value), ca.DM(lam_g)
+        L = self._ldl
+
+        def check(mu: float, delta: float) -> bool:
+            Pd = self.fun_pfull(xd, pd, ld, mu, delta)
+            try:
+                L.nfact(Pd)
+                return int(L.neig(Pd)) == 0 and int(L.rank(Pd)) == self.n
+            except Exception:  # noqa: BLE001 - factorisation breakdown: not convex
+                return False
+
+        return check
+
+    def is_psd(self, Px: np.ndarray, eps: float) -> bool:
+        """Inertia test by a symmetric sparse LU (diagonal pivots, symmetric ordering):
+        the signs of U's diagonal are the signs of D in P + eps I = L D L'."""
+        from scipy.sparse.linalg import splu
+
+        n = self.n
+        U = sp.csc_matrix((Px, self.P_indices, self.P_indptr), shape=(n, n))
+        full = (U + sp.triu(U, 1).T).tocsc()
+        full = full + eps * sp.identity(n, format="csc")
+        try:
+            lu = splu(full, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                      options={"SymmetricMode": True})
+        except RuntimeError:  # exactly singular
+            return False
+        if not np.array_equal(lu.perm_r, lu.perm_c):
+            return False  # off-diagonal pivoting happened: inertia not readable
+        return bool((lu.U.diagonal() > 0).all())
+
+    def convexify(self, hnz: np.ndarray, mode: str, floor_rel: float, reg: float):
+        """P values (upper CSC, fixed pattern) from H values; returns (Px, n_modified)."""
+        Px = np.zeros(self.nnz_p)
+        n_mod = 0
+        hext = np.append(hnz, 0.0)
+        for _V, iu, ju, gather, ppos in self.eig_groups:
+            B = hext[gather]
+            if mode == "none":
+                Px[ppos] = B[:, iu, ju]
+                continue
+            w, Q = np.linalg.eigh(B)
+            scale = np.maximum(np.abs(w).max(axis=1, keepdims=True), 1.0)
+            floor = floor_rel * scale
+            neg = w < -floor if mode != "clip" else w < floor
+            if neg.any():
+                n_mod += int(neg.sum())
+                if mode == "abs":
+                    w = np.where(neg, np.maximum(-w, floor), w)
+                else:  # clip
+                    w = np.where(neg, floor, w)
+                B = (Q * w[:, None, :]) @ np.swapaxes(Q, 1, 2)
+            Px[ppos] = B[:, iu, ju]
+        if self.h_shift_idx.size:
+            Px[self.h_shift_pos] = hnz[self.h_shift_idx]
+            if self.hessian != "gauss-newton":
+                for cv, hidx in self.shift_components:
+                    lam_min = _min_eig(self, hnz, cv, hidx)
+                    if lam_min < 0:
+                        n_mod += 1
+                        Px[self.P_diag_pos[cv]] += -lam_min + floor_rel * max(1.0, -lam_min)
+        if reg:
+            Px[self.P_diag_pos] += reg
+        return Px, n_mod
+
+
+class _Lookup:
+    """Vectorised (row, col) -> stored integer label of a sparse matrix (0 if absent)."""
+
+    def __init__(self, M):
+        M = M.tocoo()
+        self.n = M.shape[1]
+        keys = M.row.astype(np.int64) * self.n + M.col.astype(np.int64)
+        order = np.argsort(keys)
+        self.keys = keys[order]
+        self.vals = np.asarray(M.data, dtype=np.int64)[order]
+
+    def __call__(self, rr, cc):
+        k = np.asarray(rr, dtype=np.int64).ravel() * self.n + np.asarray(cc, dtype=np.int64).ravel()
+        i = np.searchsorted(self.keys, k)
+        i = np.minimum(i, max(self.keys.size - 1, 0))
+        out = np.zeros(k.size, dtype=np.int64)
+        if self.keys.size:
+            hit = self.keys[i] == k
+            out[hit] = self.vals[i[hit]]
+        return out
+
+
+def _min_eig(model: _Model, hnz, cv, hidx) -> float:
+    """Smallest eigenvalue of the H block on variables cv (sparse Lanczos, dense if small)."""
+    n = model.n
+    cols = np.repeat(np.arange(n), np.diff(model.H_indptr))
+    H = sp.csc_matrix((hnz, model.H_indices, model.H_indptr), shape=(n, n))
+    H = (H + sp.triu(H, 1).T).tocsc()[cv][:, cv]
+    del cols, hidx
+    try:
+        if cv.size <= 2000:
+            return float(np.linalg.eigvalsh(H.toarray())[0])
+        from scipy.sparse.linalg import eigsh
+
+        return float(eigsh(H, k=1, which="SA", return_eigenvectors=False, tol=1e-6)[0])
+    except Exception:  # noqa: BLE001 - fall back to a Gershgorin bound
+        d = H.diagonal()
+        off = np.asarray(abs(H).sum(axis=1)).ravel() - np.abs(d)
+        return float((d - off).min())
+
+
+_MODELS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _model(nlp: NLP, hessian: str, expand: bool, eig_block_max: int) -> _Model:
+    per = _MODELS.setdefault(nlp, {})
+    key = (hessian, expand, eig_block_max)
+    if key not in per:
+        per[key] = _Model(nlp, hessian, expand, eig_block_max)
+    return per[key]
+
+
+# ============================================================================ QP
+@dataclass
+class _QPResult:
+    ok: bool
+    status: str
+    d: np.ndarray
+    y_g: np.ndarray
+    y_x: np.ndarray  # full-length bound multipliers (zeros on unbounded variables)
+    iters: int
+    time: float
+    slack: np.ndarray | None = None  # elastic slacks: J d + s within the bounds
+    polish: int = 0  # OSQP status_polish: 1 polished, -1 polishing failed, 0 not tried
+
+
+class _QP:
+    """Persistent OSQP problem with A = [J; E] (E selects bounded variables)."""
+
+    def __init__(self, model: _Model, bounded: np.ndarray, settings: dict, elastic: bool):
+        self.model = model
+        n, m = model.n, model.m
+        self.n, self.m = n, m
+        self.bounded = bounded
+        nb = bounded.size
+        self.elastic = elastic
+        nnz_j = model.J_indices.size
+        J = sp.csc_matrix(
+            (np.arange(1, nnz_j + 1, dtype=float), model.J_indices, model.J_indptr), shape=(m, n)
+        )
+        E = sp.csc_matrix(
+            (np.full(nb, -1.0), (np.arange(nb), bounded)), shape=(nb, n)
+        )  # label -1: identity rows
+        if elastic:  # [d, s]: J d + s in [lo, up], s free (quadratic penalty in P)
+            I_m = sp.identity(m, format="csc")
+            A = sp.bmat([[J, -2.0 * I_m], [E, None]], format="csc")
+            nv = n + m
+        else:
+            A = sp.vstack([J, E], format="csc")
+            nv = n
+        A.sort_indices()
+        lab = A.data.copy()
+        self.A_j_pos = np.empty(nnz_j, dtype=np.int64)
+        jmask = lab > 0
+        self.A_j_pos[(lab[jmask] - 1).astype(np.int64)] = np.flatnonzero(jmask)
+        self.A_const = np.zeros(lab.size)
+        self.A_const[lab == -1.0] = 1.0
+        self.A_const[lab == -2.0] = 1.0
+        self.A = A
+        self.nv = nv
+        self.nrows = A.shape[0]
+        Pn = sp.csc_matrix(
+            (np.zeros(model.nnz_p), model.P_indices, model.P_indptr), shape=(n, n)
+        )
+        if elastic:
+            Pn = sp.block_diag([Pn, sp.identity(m, format="csc")], format="csc")
+        self.P = Pn
+        self.settings = dict(settings)
+        self.solver: osqp.OSQP | None = None
+        self.cur = {}
+
+    def solve(self, Px, jnz, q, lo_g, up_g, lo_x, up_x, nu, ws_x, ws_y, osqp_updates):
+        n, m = self.n, self.m
+        Ax = self.A_const.copy()
+        Ax[self.A_j_pos] = jnz
+        b = self.bounded
+        if self.elastic:  # nu: weight of 1/2 ||s||^2
+            qq = np.concatenate([q, np.zeros(m)])
+            Px = np.concatenate([Px, np.full(m, nu)])
+            lo, up = np.concatenate([lo_g, lo_x[b]]), np.concatenate([up_g, up_x[b]])
+        else:
+            qq, lo, up = q, np.concatenate([lo_g, lo_x[b]]), np.concatenate([up_g, up_x[b]])
+        lo = np.maximum(lo, -OSQP_INF)
+        up = np.minimum(up, OSQP_INF)
+        t0 = time.perf_counter()
+        if self.solver is None:
+            self.P.data[:] = Px
+            self.A.data[:] = Ax
+            self.solver = osqp.OSQP()
+            s = dict(self.settings)
+            s.update(osqp_updates)
+            self.solver.setup(self.P, qq, self.A, lo, up, **s)
+            self.cur = dict(osqp_updates)
+        else:
+            self.solver.update(Px=Px, Ax=Ax, q=qq, l=lo, u=up)
+            changed = {k: v for k, v in osqp_updates.items() if self.cur.get(k) != v}
+            if changed:
+                self.solver.update_settings(**changed)
+                self.cur.update(changed)
+        if ws_x is not None:
+            if self.elastic and ws_x.size == n:
+                ws_x = np.concatenate([ws_x, np.zeros(m)])
+            self.solver.warm_start(x=ws_x, y=ws_y)
+        res = self.solver.solve(raise_error=False)
+        dt = time.perf_counter() - t0
+        info = res.info
+        status = str(info.status)
+        ok = status == _SOLVED
+        v = np.array(res.x, copy=True)
+        y = np.array(res.y, copy=True)
+        ok = ok and np.isfinite(v).all() and np.isfinite(y).all()
+        d = v[:n]
+        y_g = y[:m]
+        y_x = np.zeros(n)
+        y_x[b] = y[m: m + b.size]
+        res = _QPResult(ok, status, d, y_g, y_x, int(info.iter), dt,
+                        polish=int(getattr(info, "status_polish", 0)))
+        if self.elastic:
+            res.slack = v[n:]
+        return res, v, y
+
+
+# ============================================================================ SQP
+@dataclass
+class _Log:
+    rows: list = field(default_factory=list)
+
+
+class SqpOsqpBackend(Backend):
+    """SQP with OSQP subproblems (see module docstring).
+
+    Options
+    -------
+    tol, constr_viol_tol, dual_inf_tol, compl_inf_tol : KKT tolerances, IPOPT meaning
+        (overall scaled error <= tol, unscaled primal/dual/complementarity each below its own).
+    max_iter : SQP iterations.  hessian : ``"exact"`` (convexified Lagrangian Hessian) or
+        ``"gauss-newton"`` (needs ``nlp.residuals``) or ``"auto"`` (Gauss-Newton if residuals).
+    convexify : ``"abs"`` (flip negative eigenvalues) or ``"clip"`` (raise them to a floor),
+        applied per connected block of the Hessian sparsity graph of size <= eig_block_max;
+        larger blocks get a diagonal shift by their smallest eigenvalue.
+    eig_floor : relative eigenvalue floor.  hess_reg : constant added to P's diagonal.
+    merit : penalty start ``nu0``; line search ``armijo``, ``backtrack``, ``alpha_min``,
+        ``soc`` (second-order correction).  osqp : dict of OSQP settings; ``qp_eps_max``,
+        ``qp_eps_min`` bound the adaptive QP accuracy; ``polish_below`` enables polishing
+        once the KKT error is below it.  verbose : per-iteration log.  expand : expand MX
+        Functions to SX.  max_wall_time : seconds.
+    """
+
+    name = "sqp-osqp"
+
+    def __init__(
+        self,
+        tol: float = 1e-8,
+        constr_viol_tol: float = 1e-4,
+        dual_inf_tol: float = 1.0,
+        compl_inf_tol: float = 1e-4,
+        max_iter: int = 500,
+        hessian: str = "exact",
+        convexify: str = "finsler",
+        mu_init: float = 1e-2,
+        mu_max: float = 1e4,
+        delta_first: float = 1e-4,
+        delta_min: float = 1e-8,
+        max_delta_trials: int = 20,
+        eig_floor: float = 1e-8,
+        eig_block_max: int = 400,
+        hess_reg: float = 0.0,
+        nu0: float = 1.0,
+        nu_max: float = 1e10,
+        armijo: float = 1e-4,
+        backtrack: float = 0.5,
+        alpha_min: float = 1e-10,
+        soc: bool = True,
+        qp_eps_max: float = 1e-3,
+        qp_eps_min: float = 1e-10,
+        qp_eps_factor: float = 1e-2,
+        polish_below: float = 1e-3,
+        qp_max_iter: int = 10000,
+        osqp: dict[str, Any] | None = None,
+        verbose: bool = False,
+        expand: bool = True,
+        max_wall_time: float = float("inf"),
+        infeasible_stall_iters: int = 5,
+        restoration_prox: float = 1e-2,
+        restoration_stationary_tol: float = 1e-12,
+    ):
+        if hessian not in ("exact", "gauss-newton", "auto"):
+            raise ValueError(f"hessian must be 'exact', 'gauss-newton' or 'auto', got {hessian!r}")
+        if convexify not in ("finsler", "abs", "clip", "none"):
+            raise ValueError(f"convexify must be 'abs' or 'clip', got {convexify!r}")
+        self.tol = float(tol)
+        self.constr_viol_tol = float(constr_viol_tol)
+        self.dual_inf_tol = float(dual_inf_tol)
+        self.compl_inf_tol = float(compl_inf_tol)
+        self.max_iter = int(max_iter)
+        self.hessian = hessian
+        self.convexify_mode = convexify
+        self.mu_init = float(mu_init)
+        self.mu_max = float(mu_max)
+        self.delta_first = float(delta_first)
+        self.delta_min = float(delta_min)
+        self.max_delta_trials = int(max_delta_trials)
+        self.eig_floor = float(eig_floor)
+        self.eig_block_max = int(eig_block_max)
+        self.hess_reg = float(hess_reg)
+        self.nu0 = float(nu0)
+        self.nu_max = float(nu_max)
+        self.armijo = float(armijo)
+        self.backtrack = float(backtrack)
+        self.alpha_min = float(alpha_min)
+        self.soc = bool(soc)
+        self.qp_eps_max = float(qp_eps_max)
+        self.qp_eps_min = float(qp_eps_min)
+        self.qp_eps_factor = float(qp_eps_factor)
+        self.polish_below = float(polish_below)
+        self.qp_max_iter = int(qp_max_iter)
+        self.osqp_settings = {
+            "verbose": False,
+            "warm_starting": True,
+            "polishing": False,
+            "adaptive_rho": True,
+            "max_iter": self.qp_max_iter,
+            "eps_prim_inf": 1e-6,
+            "eps_dual_inf": 1e-6,
+            "polish_refine_iter": 50,
+        }
+        self.osqp_settings.update(osqp or {})
+        self.verbose = bool(verbose)
+        self.expand = bool(expand)
+        self.max_wall_time = float(max_wall_time)
+        self.infeasible_stall_iters = int(infeasible_stall_iters)
+        self.restoration_prox = float(restoration_prox)
+        self.restoration_stationary_tol = float(restoration_stationary_tol)
+        self.last_log: list[dict] = []
+
+    # ------------------------------------------------------------------ helpers
+    def _hessian_mode(self, nlp: NLP) -> str:
+        if self.hessian == "auto":
+            return "gauss-newton" if nlp.residuals is not None else "exact"
+        if self.hessian == "gauss-newton" and nlp.residuals is None:
+            raise ValueError("hessian='gauss-newton' needs nlp.residuals")
+        return self.hessian
+
+    @staticmethod
+    def _viol(v, lo, hi):
+        return np.maximum(np.maximum(lo - v, v - hi), 0.0)
+
+    def _kkt(self, nlp, model, x, gf, g, jnz, lam_g, lam_x):
+        """IPOPT-style errors: (overall scaled, primal, dual, compl)."""
+        n, m = model.n, model.m
+        J = sp.csc_matrix((jnz, model.J_indices, model.J_indptr), shape=(m, n))
+        dual = gf + J.T @ lam_g + lam_x
+        dual_inf = float(np.abs(dual).max()) if n else 0.0
+        primal = max(
+            bound_violation(g, nlp.lbg, nlp.ubg), bound_violation(x, nlp.lbx, nlp.ubx)
+        )
+
+        def compl(v, lam, lo, hi):
+            if v.size == 0:
+                return 0.0
+            lp = np.maximum(lam, 0.0)
+            lm = np.maximum(-lam, 0.0)
+            with np.errstate(invalid="ignore"):
+                cu = np.where(np.isfinite(hi), lp * np.abs(hi - v), 0.0)
+                cl = np.where(np.isfinite(lo), lm * np.abs(v - lo), 0.0)
+            eq = lo == hi
+            cu[eq] = 0.0
+            cl[eq] = 0.0
+            return float(max(cu.max(), cl.max()))
+
+        c = max(compl(g, lam_g, nlp.lbg, nlp.ubg), compl(x, lam_x, nlp.lbx, nlp.ubx))
+        s_max = 100.0
+        lam1 = float(np.abs(lam_g).sum() + np.abs(lam_x).sum())
+        s_d = max(s_max, lam1 / max(n + m, 1)) / s_max
+        s_c = max(s_max, float(np.abs(lam_x).sum()) / max(n, 1)) / s_max
+        overall = max(dual_inf / s_d, primal, c / s_c)
+        return overall, primal, dual_inf, c
+
+    @staticmethod
+    def _project_multipliers(lam, lo, hi):
+        lam = lam.copy()
+        lam[(hi == np.inf) & (lam > 0)] = 0.0
+        lam[(lo == -np.inf) & (lam < 0)] = 0.0
+        return lam
+
+    @staticmethod
+    def _unaugment(model, qres, jd, rhs, mu):
+        """Multipliers of the un-augmented QP: with P = H + mu J_E'J_E (+ mu on fixed
+        variables) and q shifted, H d + grad f + J'(y + mu (J_E d - b_E)) = 0 exactly."""
+        y_g, y_x = qres.y_g, qres.y_x
+        if mu:
+            y_g = y_g.copy()
+            y_x = y_x.copy()
+            e = model.eq_rows
+            y_g[e] += mu * (jd[e] - rhs[e])
+            y_x[model.fixed] += mu * qres.d[model.fixed]
+        return y_g, y_x
+
+    def _finsler(self, model, x, lam_g, hnz, st):
+        """P = H + delta I + mu (J_E'J_E + fixed) made PSD with the smallest tried mu; the
+        regularisation delta (inertia-correction style) grows until that succeeds.
+        Returns (Px or None, mu, delta, n_factorisations)."""
+        jtjnz = model.jtj(x) if model.fun_jtj is not None else None
+        has_aug = jtjnz is not None or model.fixed.size > 0
+        scale = max(1.0, float(np.abs(hnz).max(initial=0.0)))
+        eps = self.eig_floor * scale
+        mu_hi = self.mu_max * scale
+        delta = st["delta"]
+        n_fact = 0
+        check = model.psd_checker(x, lam_g)
+        for _ in range(self.max_delta_trials):
+            if has_aug:
+                mu = max(st["mu"], self.mu_init * scale) if st["mu"] > 0 else 0.0
+                mus = [mu]
+                mu = max(mu, self.mu_init * scale)
+                while mu * 10.0 <= mu_hi:
+                    mu *= 10.0
+                    mus.append(mu)
+                if mus[-1] < mu_hi:
+                    mus.append(mu_hi)
+            else:
+                mus = [0.0]
+            for mu in mus:
+                n_fact += 1
+                if check(mu, delta + self.hess_reg + eps):
+                    st["mu"], st["delta"] = mu, delta
+                    Px = model.finsler(hnz, jtjnz, mu, delta + self.hess_reg)
+                    return Px, mu, delta, n_fact
+            delta = max(self.delta_first * scale, 8.0 * delta)
+        return None, 0.0, delta, n_fact
+
+    def _fail(self, nlp, x, lam_g, lam_x, t0, msg, it=0, status=Status.FAILED):
+        return Result(
+            x=x, lam_g=lam_g, lam_x=lam_x, objective=float("nan"),
+            constraint_violation=float("nan"), iterations=it,
+            wall_time_s=time.perf_counter() - t0, status=status, message=msg, backend=self.name,
+        )
+
+    # ------------------------------------------------------------------ solve
+    def solve(self, nlp, x0=None, lam_g0=None, lam_x0=None) -> Result:
+        x0, lam_g0, lam_x0 = self._start(nlp, x0, lam_g0, lam_x0)
+        mode = self._hessian_mode(nlp)
+        t0 = time.perf_counter()
+        try:
+            model = _model(nlp, mode, self.expand, self.eig_block_max)
+        except Exception as exc:  # noqa: BLE001
+            return self._fail(nlp, x0, lam_g0, lam_x0, t0,
+                              f"building CasADi functions failed: {type(exc).__name__}: {exc}")
+        try:
+            return self._solve(nlp, model, x0, lam_g0, lam_x0, t0)
+        except Exception as exc:  # noqa: BLE001 - backends never raise on solver failure
+            return self._fail(nlp, x0, lam_g0, lam_x0, t0,
+                              f"SQP crashed: {type(exc).__name__}: {exc}")
+
+    def _solve(self, nlp, model, x, lam_g, lam_x, t0) -> Result:
+        lbx, ubx, lbg, ubg = nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg
+        n, m = model.n, model.m
+        bounded = np.flatnonzero(np.isfinite(lbx) | np.isfinite(ubx))
+        x = np.clip(x, lbx, ubx)
+        qp = _QP(model, bounded, self.osqp_settings, elastic=False)
+        qp_el: _QP | None = None
+        log: list[dict] = []
+        self.last_log = log
+        prof = {"eval": 0.0, "hess": 0.0, "convexify": 0.0, "qp": 0.0, "qp_iters": 0,
+                "line_search": 0.0, "kkt": 0.0}
+        nu = self.nu0
+        ws_x = None
+        ws_y = None
+        stall = 0
+        fin = {"mu": 0.0, "delta": 0.0}  # Finsler / regularisation state
+        delta_used = 0.0
+        status, message = None, ""
+
+        te = time.perf_counter()
+        f, gf, g, jnz = model.all(x)
+        prof["eval"] += time.perf_counter() - te
+        if not (np.isfinite(f) and np.isfinite(gf).all() and np.isfinite(g).all()):
+            return self._fail(nlp, x, lam_g, lam_x, t0, "NaN/Inf in f, grad f or g at x0")
+        if self.verbose:
+            print(f"sqp-osqp: {nlp.name}  n={n} m={m}  hessian={model.hessian}  "
+                  f"blocks={model.n_components} (max {model.max_block})  nnz(P)={model.nnz_p}")
+            print(" iter        objective    inf_pr    inf_du   overall  alpha    nu    "
+                  "qp_it   qp_ms  status")
+        it = 0
+        alpha = 0.0
+        d = np.zeros(n)
+        while True:
+            lam_g = self._project_multipliers(lam_g, lbg, ubg)
+            lam_x = self._project_multipliers(lam_x, lbx, ubx)
+            tk = time.perf_counter()
+            err, pr, du, co = self._kkt(nlp, model, x, gf, g, jnz, lam_g, lam_x)
+            prof["kkt"] += time.perf_counter() - tk
+            if (err <= self.tol and pr <= self.constr_viol_tol and du <= self.dual_inf_tol
+                    and co <= self.compl_inf_tol):
+                status = Status.CONVERGED
+                message = (f"converged: scaled KKT error {err:.2e} <= tol {self.tol:g} "
+                           f"(inf_pr {pr:.1e}, inf_du {du:.1e}, compl {co:.1e})")
+                break
+            if it >= self.max_iter:
+                status = Status.ITERATION_LIMIT
+                message = f"maximum SQP iterations ({self.max_iter}) reached, KKT error {err:.2e}"
+                break
+            if time.perf_counter() - t0 > self.max_wall_time:
+                status = Status.ITERATION_LIMIT
+                message = f"wall time limit {self.max_wall_time:g}s reached, KKT error {err:.2e}"
+                break
+
+            # ---- Hessian, convexified
+            th = time.perf_counter()
+            hnz = model.hess(x, lam_g)
+            prof["hess"] += time.perf_counter() - th
+            if not np.isfinite(hnz).all():
+                status, message = Status.FAILED, f"NaN/Inf in the Hessian at iteration {it}"
+                break
+            tc = time.perf_counter()
+            mu_used = 0.0
+            if self.convexify_mode == "finsler" and model.hessian == "exact":
+                Px, mu_used, delta_used, n_mod = self._finsler(model, x, lam_g, hnz, fin)
+                if Px is None:  # no convex model found: eigenvalue modification
+                    Px, n_mod = model.convexify(hnz, "abs", self.eig_floor, self.hess_reg)
+                    mu_used = 0.0
+            else:
+                mode_c = "none" if model.hessian == "gauss-newton" else self.convexify_mode
+                Px, n_mod = model.convexify(hnz, mode_c, self.eig_floor, self.hess_reg)
+            prof["convexify"] += time.perf_counter() - tc
+            q = gf
+            if mu_used and model.eq_rows.size:
+                Jfull = sp.csc_matrix((jnz, model.J_indices, model.J_indptr), shape=(m, n))
+                bE = np.zeros(m)
+                bE[model.eq_rows] = (lbg - g)[model.eq_rows]
+                q = gf - mu_used * (Jfull.T @ bE)
+            # fixed variables: x is clipped onto them, so their rhs is 0 and q is unchanged
+
+            # ---- QP
+            eps = float(np.clip(self.qp_eps_factor * err, self.qp_eps_min, self.qp_eps_max))
+            upd = {"eps_abs": eps, "eps_rel": eps, "polishing": bool(err < self.polish_below)}
+            lo_g, up_g = lbg - g, ubg - g
+            lo_x, up_x = lbx - x, ubx - x
+            viol_g = self._viol(g, lbg, ubg)
+            viol1 = float(viol_g.sum())
+            qres, v, y = qp.solve(Px, jnz, q, lo_g, up_g, lo_x, up_x, nu, ws_x, ws_y, upd)
+            prof["qp"] += qres.time
+            prof["qp_iters"] += qres.iters
+            qp_it, qp_t = qres.iters, qres.time
+            if not qres.ok and qres.status != "primal infeasible":
+                # one retry: more iterations and looser accuracy before giving up
+                upd2 = dict(upd, max_iter=4 * self.qp_max_iter)
+                qres2, v2, y2 = qp.solve(Px, jnz, q, lo_g, up_g, lo_x, up_x, nu, None,
+                                         None, upd2)
+                qp.solver.update_settings(max_iter=self.qp_max_iter)
+                qp.cur["max_iter"] = self.qp_max_iter
+                prof["qp"] += qres2.time
+                prof["qp_iters"] += qres2.iters
+                qp_it += qres2.iters
+                qp_t += qres2.time
+                if qres2.ok or qres2.status == "primal infeasible":
+                    qres, v, y = qres2, v2, y2
+            relaxed = False  # (kept for log compatibility)
+            if not qres.ok and "primal infeasible" in qres.status and m > 0:
+                # ---- infeasible linearisation: composite step.  Normal step: Gauss-Newton /
+                # Levenberg-Marquardt on the linearised violation,
+                #   min 1/2 rho ||d||^2 + 1/2 ||s||^2,  J d + s in [lbg-g, ubg-g], bounds;
+                # then the optimality QP with the bounds relaxed by the residual s (feasible).
+                if qp_el is None:
+                    qp_el = _QP(model, bounded, self.osqp_settings, elastic=True)
+                Pr = np.zeros(model.nnz_p)
+                Pr[model.P_diag_pos] = self.restoration_prox
+                qe, _, _ = qp_el.solve(Pr, jnz, np.zeros(n), lo_g, up_g, lo_x, up_x, 1.0,
+                                       None, None, upd)
+                prof["qp"] += qe.time
+                prof["qp_iters"] += qe.iters
+                qp_it += qe.iters
+                qp_t += qe.time
+                if not qe.ok:
+                    status = Status.FAILED
+                    message = (f"normal-step (restoration) QP failed at SQP iteration {it}: "
+                               f"OSQP status '{qe.status}' (step rejected)")
+                    break
+                dist2 = float(viol_g @ viol_g)
+                sn = qe.slack
+                pred = 0.5 * dist2 - 0.5 * float(sn @ sn) \
+                    - 0.5 * self.restoration_prox * float(qe.d @ qe.d)
+                if pred <= self.restoration_stationary_tol * max(1.0, 0.5 * dist2):
+                    status = Status.INFEASIBLE
+                    message = (f"converged to a point of local infeasibility: linearised "
+                               f"constraints infeasible and the least-squares violation "
+                               f"cannot be reduced (max violation "
+                               f"{bound_violation(g, lbg, ubg):.3e})")
+                    break
+                # restoration step d_n: Armijo on 1/2 ||viol(g)||^2 (multipliers kept)
+                alpha = 1.0
+                accepted = False
+                while alpha >= self.alpha_min:
+                    xt = np.clip(x + alpha * qe.d, lbx, ubx)
+                    _, gt = model.fg(xt)
+                    if np.isfinite(gt).all():
+                        vt = self._viol(gt, lbg, ubg)
+                        if 0.5 * float(vt @ vt) <= 0.5 * dist2 - self.armijo * alpha * pred:
+                            accepted = True
+                            break
+                    alpha *= self.backtrack
+                if not accepted:
+                    status = Status.INFEASIBLE
+                    message = (f"feasibility restoration stalled at SQP iteration {it}: no "
+                               f"decrease of the violation along the restoration step "
+                               f"(local infeasibility, max violation "
+                               f"{bound_violation(g, lbg, ubg):.3e})")
+                    break
+                x = xt
+                ws_x, ws_y = None, None
+                te = time.perf_counter()
+                f, gf, g, jnz = model.all(x)
+                prof["eval"] += time.perf_counter() - te
+                it += 1
+                new_viol = self._viol(g, lbg, ubg)
+                stall = stall + 1 if 0.5 * float(new_viol @ new_viol) > \
+                    (1 - 1e-6) * 0.5 * dist2 else 0
+                log.append(dict(iter=it, objective=f, inf_pr=pr, inf_du=du, kkt=err,
+                                alpha=alpha, nu=nu, qp_iters=qp_it, qp_time=qp_t,
+                                qp_status=qe.status, restoration=True, soc=False, hess_mod=0))
+                if self.verbose:
+                    print(f"{it:5d} {f:16.9e} {pr:9.2e} {du:9.2e} {err:9.2e} {alpha:6.1e} "
+                          f"{nu:7.1e} {qp_it:6d} {1e3 * qp_t:7.1f}  {qe.status} R")
+                if stall >= self.infeasible_stall_iters:
+                    status = Status.INFEASIBLE
+                    message = (f"feasibility restoration stalled for {stall} iterations at "
+                               f"max violation {bound_violation(g, lbg, ubg):.3e} "
+                               f"(local infeasibility)")
+                    break
+                continue
+            if not qres.ok:
+                status = Status.FAILED
+                message = (f"QP subproblem failed at SQP iteration {it}: OSQP status "
+                           f"'{qres.status}' (step rejected)")
+                break
+
+            d = qres.d
+            jd = sp.csc_matrix((jnz, model.J_indices, model.J_indptr), shape=(m, n)) @ d
+            y_g, y_x = self._unaugment(model, qres, jd, lbg - g, mu_used)
+            # ---- merit penalty update (Byrd-Nocedal-Waltz)
+            lin1 = float(self._viol(g + jd, lbg, ubg).sum())
+            P = sp.csc_matrix((Px, model.P_indices, model.P_indptr), shape=(n, n))
+            dPd = float(d @ (P @ d) + d @ (sp.triu(P, 1) @ d))
+            if mu_used:  # curvature of H itself, without the (solution-neutral) augmentation
+                dPd -= mu_used * (float(jd[model.eq_rows] @ jd[model.eq_rows])
+                                  + float(d[model.fixed] @ d[model.fixed]))
+            dPd = max(dPd, 0.0)
+            gd = float(gf @ d)
+            nu = max(nu, 1.1 * float(np.abs(y_g).max(initial=0.0)))
+            red = viol1 - lin1
+            if red > 0:
+                nu = max(nu, (gd + 0.5 * dPd) / (0.9 * red))
+            nu = min(nu, self.nu_max)
+            dphi = gd - nu * red
+            phi0 = f + nu * viol1
+
+            # ---- line search on phi = f + nu * ||viol(g)||_1 (x stays within bounds)
+            tl = time.perf_counter()
+            alpha = 1.0
+            accepted = False
+            small = float(np.abs(d).max(initial=0.0)) <= 1e-14 * (1 + np.abs(x).max(initial=0))
+            if dphi >= 0:
+                dphi = -1e-12 * max(1.0, abs(phi0))
+            soc_used = False
+            while alpha >= self.alpha_min:
+                xt = np.clip(x + alpha * d, lbx, ubx)
+                ft, gt = model.fg(xt)
+                if np.isfinite(ft) and np.isfinite(gt).all():
+                    phit = ft + nu * float(self._viol(gt, lbg, ubg).sum())
+                    if phit <= phi0 + self.armijo * alpha * dphi or small:
+                        accepted = True
+                        break
+                    if alpha == 1.0 and self.soc and m > 0 and not relaxed:
+                        # second-order correction: J d_c in bounds - (g(x+d) - J d)
+                        corr = gt - jd
+                        q_s = gf
+                        Jfull_s = sp.csc_matrix((jnz, model.J_indices, model.J_indptr),
+                                                shape=(m, n))
+                        if mu_used and model.eq_rows.size:
+                            bs = np.zeros(m)
+                            bs[model.eq_rows] = (lbg - corr)[model.eq_rows]
+                            q_s = gf - mu_used * (Jfull.T @ bs)
+                        qs, _, _ = qp.solve(Px, jnz, q_s, lbg - corr, ubg - corr, lo_x,
+                                            up_x, nu, v, y, upd)
+                        prof["qp"] += qs.time
+                        prof["qp_iters"] += qs.iters
+                        qp_it += qs.iters
+                        qp_t += qs.time
+                        if qs.ok:
+                            xs = np.clip(x + qs.d, lbx, ubx)
+                            fs, gs = model.fg(xs)
+                            if np.isfinite(fs) and np.isfinite(gs).all():
+                                phis = fs + nu * float(self._viol(gs, lbg, ubg).sum())
+                                if phis <= phi0 + self.armijo * dphi:
+                                    d = qs.d
+                                    jds = Jfull_s @ d
+                                    y_g, y_x = self._unaugment(model, qs, jds, lbg - corr,
+                                                               mu_used)
+                                    xt = xs
+                                    accepted = True
+                                    soc_used = True
+                                    break
+                alpha *= self.backtrack
+            prof["line_search"] += time.perf_counter() - tl
+            if not accepted:
+                status = Status.FAILED
+                message = (f"line search failed at SQP iteration {it} (KKT error {err:.2e}, "
+                           f"directional derivative {dphi:.2e})")
+                break
+
+            # ---- regularisation update: shrink after full steps, grow after short ones
+            if self.convexify_mode == "finsler":
+                sc = max(1.0, float(np.abs(hnz).max(initial=0.0)))
+                if alpha >= 1.0:
+                    fin["delta"] = fin["delta"] / 4.0
+                    if fin["delta"] < self.delta_min * sc:
+                        fin["delta"] = 0.0
+                else:
+                    fin["delta"] = max(4.0 * fin["delta"], self.delta_first * sc)
+            # ---- accept
+            x = xt
+            lam_g, lam_x = y_g, y_x
+            ws_x = (1.0 - alpha) * d if not soc_used else None
+            ws_y = np.concatenate([y_g, y_x[bounded]])
+            te = time.perf_counter()
+            f, gf, g, jnz = model.all(x)
+            prof["eval"] += time.perf_counter() - te
+            it += 1
+            row = dict(iter=it, objective=f, inf_pr=pr, inf_du=du, kkt=err, alpha=alpha,
+                       nu=nu, qp_iters=qp_it, qp_time=qp_t, qp_status=qres.status,
+                       relaxed=relaxed, soc=soc_used, hess_mod=n_mod, mu=mu_used,
+                       polish=qres.polish,
+                       delta=delta_used)
+            log.append(row)
+            if self.verbose:
+                flag = ("R" if relaxed else "") + ("S" if soc_used else "")
+                print(f"{it:5d} {f:16.9e} {pr:9.2e} {du:9.2e} {err:9.2e} {alpha:6.1e} "
+                      f"{nu:7.1e} {qp_it:6d} {1e3 * qp_t:7.1f}  {qres.status} {flag}")
+            if not (np.isfinite(f) and np.isfinite(g).all()):
+                status, message = Status.FAILED, f"NaN/Inf at iteration {it}"
+                break
+            stall = 0
+
+        wall = time.perf_counter() - t0
+        viol = max(bound_violation(g, lbg, ubg), bound_violation(x, lbx, ubx))
+        prof["total"] = wall
+        if self.verbose:
+            print(f"sqp-osqp: {status.value}: {message}")
+            print("  time: " + ", ".join(f"{k} {v:.3f}" for k, v in prof.items()
+                                         if k != "qp_iters") + f", qp_iters {prof['qp_iters']}")
+        return Result(
+            x=x, lam_g=lam_g, lam_x=lam_x, objective=float(f), constraint_violation=viol,
+            iterations=it, wall_time_s=wall, status=status, message=message,
+            backend=self.name, stats={"profile": prof, "log": log, "nu": nu},
+        )
