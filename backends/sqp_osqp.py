@@ -504,17 +504,24 @@ class SqpOsqpBackend(Backend):
         alpha_min: float = 1e-10,
         soc: bool = True,
         qp_eps_max: float = 1e-3,
-        qp_eps_min: float = 1e-10,
+        qp_eps_min: float = 1e-6,
         qp_eps_factor: float = 1e-2,
-        polish_below: float = 1e-3,
-        qp_max_iter: int = 10000,
+        polish_below: float = 1e-2,
+        qp_max_iter: int = 4000,
         osqp: dict[str, Any] | None = None,
         verbose: bool = False,
         expand: bool = True,
         max_wall_time: float = float("inf"),
         infeasible_stall_iters: int = 5,
         restoration_prox: float = 1e-2,
-        restoration_stationary_tol: float = 1e-12,
+        restoration_stationary_tol: float = 1e-6,
+        composite_min_ratio: float = 0.1,
+        normal_prox: float = 1e-8,
+        dual_step: str = "damped",
+        delta_decrease: float = 2.0,
+        delta_increase: float = 4.0,
+        soc_keeps_delta: bool = False,
+        delta_inertia_factor: float = 8.0,
     ):
         if hessian not in ("exact", "gauss-newton", "auto"):
             raise ValueError(f"hessian must be 'exact', 'gauss-newton' or 'auto', got {hessian!r}")
@@ -551,7 +558,7 @@ class SqpOsqpBackend(Backend):
             "warm_starting": True,
             "polishing": False,
             "adaptive_rho": True,
-            "max_iter": self.qp_max_iter,
+            "max_iter": self.qp_max_iter,  # per QP; one retry with 10x
             "eps_prim_inf": 1e-6,
             "eps_dual_inf": 1e-6,
             "polish_refine_iter": 50,
@@ -563,6 +570,15 @@ class SqpOsqpBackend(Backend):
         self.infeasible_stall_iters = int(infeasible_stall_iters)
         self.restoration_prox = float(restoration_prox)
         self.restoration_stationary_tol = float(restoration_stationary_tol)
+        self.composite_min_ratio = float(composite_min_ratio)
+        self.normal_prox = float(normal_prox)
+        if dual_step not in ("damped", "full"):
+            raise ValueError(f"dual_step must be 'damped' or 'full', got {dual_step!r}")
+        self.dual_step = dual_step
+        self.delta_decrease = float(delta_decrease)
+        self.delta_increase = float(delta_increase)
+        self.soc_keeps_delta = bool(soc_keeps_delta)
+        self.delta_inertia_factor = float(delta_inertia_factor)
         self.last_log: list[dict] = []
 
     # ------------------------------------------------------------------ helpers
@@ -658,7 +674,7 @@ class SqpOsqpBackend(Backend):
                     st["mu"], st["delta"] = mu, delta
                     Px = model.finsler(hnz, jtjnz, mu, delta + self.hess_reg)
                     return Px, mu, delta, n_fact
-            delta = max(self.delta_first * scale, 8.0 * delta)
+            delta = max(self.delta_first * scale, self.delta_inertia_factor * delta)
         return None, 0.0, delta, n_fact
 
     def _fail(self, nlp, x, lam_g, lam_x, t0, msg, it=0, status=Status.FAILED):
@@ -700,6 +716,8 @@ class SqpOsqpBackend(Backend):
         ws_y = None
         stall = 0
         fin = {"mu": 0.0, "delta": 0.0}  # Finsler / regularisation state
+        composite_mode = False  # linearisation was infeasible: skip the plain QP
+        rho_lm = self.restoration_prox
         delta_used = 0.0
         status, message = None, ""
 
@@ -755,75 +773,117 @@ class SqpOsqpBackend(Backend):
                 mode_c = "none" if model.hessian == "gauss-newton" else self.convexify_mode
                 Px, n_mod = model.convexify(hnz, mode_c, self.eig_floor, self.hess_reg)
             prof["convexify"] += time.perf_counter() - tc
-            q = gf
-            if mu_used and model.eq_rows.size:
-                Jfull = sp.csc_matrix((jnz, model.J_indices, model.J_indptr), shape=(m, n))
+            Jfull = sp.csc_matrix((jnz, model.J_indices, model.J_indptr), shape=(m, n))
+
+            def q_for(rhs, _J=Jfull, _mu=mu_used, _gf=gf):
+                """QP gradient for equality right-hand sides rhs (Finsler shift)."""
+                if not (_mu and model.eq_rows.size):
+                    return _gf
                 bE = np.zeros(m)
-                bE[model.eq_rows] = (lbg - g)[model.eq_rows]
-                q = gf - mu_used * (Jfull.T @ bE)
+                bE[model.eq_rows] = rhs[model.eq_rows]
+                return _gf - _mu * (_J.T @ bE)
+
             # fixed variables: x is clipped onto them, so their rhs is 0 and q is unchanged
+            q = q_for(lbg - g)
+            rhs_used = lbg - g
 
             # ---- QP
             eps = float(np.clip(self.qp_eps_factor * err, self.qp_eps_min, self.qp_eps_max))
-            upd = {"eps_abs": eps, "eps_rel": eps, "polishing": bool(err < self.polish_below)}
+            upd = {"eps_abs": eps, "eps_rel": eps, "polishing": bool(err < self.polish_below),
+                   "max_iter": self.qp_max_iter}
             lo_g, up_g = lbg - g, ubg - g
             lo_x, up_x = lbx - x, ubx - x
             viol_g = self._viol(g, lbg, ubg)
             viol1 = float(viol_g.sum())
-            qres, v, y = qp.solve(Px, jnz, q, lo_g, up_g, lo_x, up_x, nu, ws_x, ws_y, upd)
-            prof["qp"] += qres.time
-            prof["qp_iters"] += qres.iters
-            qp_it, qp_t = qres.iters, qres.time
-            if not qres.ok and qres.status != "primal infeasible":
-                # one retry: more iterations and looser accuracy before giving up
-                upd2 = dict(upd, max_iter=4 * self.qp_max_iter)
-                qres2, v2, y2 = qp.solve(Px, jnz, q, lo_g, up_g, lo_x, up_x, nu, None,
-                                         None, upd2)
-                qp.solver.update_settings(max_iter=self.qp_max_iter)
-                qp.cur["max_iter"] = self.qp_max_iter
-                prof["qp"] += qres2.time
-                prof["qp_iters"] += qres2.iters
-                qp_it += qres2.iters
-                qp_t += qres2.time
-                if qres2.ok or qres2.status == "primal infeasible":
-                    qres, v, y = qres2, v2, y2
-            relaxed = False  # (kept for log compatibility)
-            if not qres.ok and "primal infeasible" in qres.status and m > 0:
-                # ---- infeasible linearisation: composite step.  Normal step: Gauss-Newton /
-                # Levenberg-Marquardt on the linearised violation,
+            qp_it, qp_t = 0, 0.0
+            trace = []
+
+            tag = ["qp"]
+
+            def run(which, *args, _trace=trace, _tag=tag):
+                nonlocal qp_it, qp_t
+                r_, v_, y_ = which.solve(*args)
+                prof["qp"] += r_.time
+                prof["qp_iters"] += r_.iters
+                qp_it += r_.iters
+                qp_t += r_.time
+                _trace.append((_tag[0], r_.status, r_.iters))
+                return r_, v_, y_
+
+            qres = None
+            if not composite_mode:
+                qres, v, y = run(qp, Px, jnz, q, lo_g, up_g, lo_x, up_x, nu, ws_x, ws_y, upd)
+            relaxed = False
+            restoration_step = None
+            failed_kind = qres is None or (not qres.ok and (
+                "infeasible" in qres.status.replace("dual", "")
+                or "maximum iter" in qres.status))
+            if failed_kind and m > 0 and pr > self.constr_viol_tol:
+                # ---- infeasible (or hard) linearisation: composite step.  Normal step =
+                # least-squares linearised violation (Gauss-Newton, tiny prox):
                 #   min 1/2 rho ||d||^2 + 1/2 ||s||^2,  J d + s in [lbg-g, ubg-g], bounds;
-                # then the optimality QP with the bounds relaxed by the residual s (feasible).
+                # then the optimality QP with the bounds relaxed by the residual s, which
+                # is feasible by construction.
                 if qp_el is None:
                     qp_el = _QP(model, bounded, self.osqp_settings, elastic=True)
                 Pr = np.zeros(model.nnz_p)
-                Pr[model.P_diag_pos] = self.restoration_prox
-                qe, _, _ = qp_el.solve(Pr, jnz, np.zeros(n), lo_g, up_g, lo_x, up_x, 1.0,
-                                       None, None, upd)
-                prof["qp"] += qe.time
-                prof["qp_iters"] += qe.iters
-                qp_it += qe.iters
-                qp_t += qe.time
+                Pr[model.P_diag_pos] = self.normal_prox
+                tag[0] = "normal"
+                eps_n = float(np.clip(1e-3 * pr, self.qp_eps_min * 1e-3, eps))
+                upd_n = dict(upd, eps_abs=eps_n, eps_rel=eps_n)
+                qe, _, _ = run(qp_el, Pr, jnz, np.zeros(n), lo_g, up_g, lo_x, up_x, 1.0,
+                               None, None, upd_n)
                 if not qe.ok:
                     status = Status.FAILED
-                    message = (f"normal-step (restoration) QP failed at SQP iteration {it}: "
-                               f"OSQP status '{qe.status}' (step rejected)")
+                    message = (f"normal-step QP failed at SQP iteration {it}: OSQP status "
+                               f"'{qe.status}' (step rejected; QP trace {trace})")
                     break
                 dist2 = float(viol_g @ viol_g)
                 sn = qe.slack
-                pred = 0.5 * dist2 - 0.5 * float(sn @ sn) \
-                    - 0.5 * self.restoration_prox * float(qe.d @ qe.d)
-                if pred <= self.restoration_stationary_tol * max(1.0, 0.5 * dist2):
+                lin_pred = 0.5 * dist2 - 0.5 * float(sn @ sn)
+                if lin_pred <= self.restoration_stationary_tol * 0.5 * dist2:
                     status = Status.INFEASIBLE
                     message = (f"converged to a point of local infeasibility: linearised "
                                f"constraints infeasible and the least-squares violation "
-                               f"cannot be reduced (max violation "
-                               f"{bound_violation(g, lbg, ubg):.3e})")
+                               f"cannot be reduced (max violation {pr:.3e})")
                     break
-                # restoration step d_n: Armijo on 1/2 ||viol(g)||^2 (multipliers kept)
+                if lin_pred >= self.composite_min_ratio * 0.5 * dist2:
+                    margin = 1e-6 * np.abs(sn) + 1e-9
+                    lo_r = lo_g - np.where(sn > 0, sn + margin, 0.0)
+                    up_r = up_g - np.where(sn < 0, sn - margin, 0.0)
+                    e = model.eq_rows
+                    lo_r[e] = up_r[e] = lo_g[e] - sn[e]  # equalities stay equalities
+                    tag[0] = "relaxed"
+                    qrel, v, y = run(qp, Px, jnz, q_for(lo_r), lo_r, up_r, lo_x, up_x, nu,
+                                     qe.d, ws_y, upd)
+                    if qrel.ok:
+                        qres, relaxed, rhs_used = qrel, True, lo_r
+                        composite_mode = float(np.abs(sn).max()) > 1e-2 * self.constr_viol_tol
+                if not relaxed:
+                    # pure restoration: Levenberg-Marquardt step on 1/2 ||viol(g)||^2
+                    Pr[model.P_diag_pos] = rho_lm
+                    tag[0] = "restoration"
+                    qr, _, _ = run(qp_el, Pr, jnz, np.zeros(n), lo_g, up_g, lo_x, up_x, 1.0,
+                                   None, None, upd_n)
+                    if not qr.ok:
+                        status = Status.FAILED
+                        message = (f"restoration QP failed at SQP iteration {it}: OSQP "
+                                   f"status '{qr.status}' (step rejected; QP trace {trace})")
+                        break
+                    sr = qr.slack
+                    pred_r = 0.5 * dist2 - 0.5 * float(sr @ sr) \
+                        - 0.5 * rho_lm * float(qr.d @ qr.d)
+                    restoration_step = (qr.d, max(pred_r, 0.0))
+            elif qres is None:
+                composite_mode = False
+                tag[0] = "qp"
+                qres, v, y = run(qp, Px, jnz, q, lo_g, up_g, lo_x, up_x, nu, ws_x, ws_y, upd)
+            if restoration_step is not None:
+                d_r, pred = restoration_step
                 alpha = 1.0
                 accepted = False
                 while alpha >= self.alpha_min:
-                    xt = np.clip(x + alpha * qe.d, lbx, ubx)
+                    xt = np.clip(x + alpha * d_r, lbx, ubx)
                     _, gt = model.fg(xt)
                     if np.isfinite(gt).all():
                         vt = self._viol(gt, lbg, ubg)
@@ -835,9 +895,9 @@ class SqpOsqpBackend(Backend):
                     status = Status.INFEASIBLE
                     message = (f"feasibility restoration stalled at SQP iteration {it}: no "
                                f"decrease of the violation along the restoration step "
-                               f"(local infeasibility, max violation "
-                               f"{bound_violation(g, lbg, ubg):.3e})")
+                               f"(local infeasibility, max violation {pr:.3e})")
                     break
+                rho_lm = max(rho_lm / 10.0, 1e-10) if alpha >= 1.0 else min(rho_lm * 10, 1e6)
                 x = xt
                 ws_x, ws_y = None, None
                 te = time.perf_counter()
@@ -849,10 +909,11 @@ class SqpOsqpBackend(Backend):
                     (1 - 1e-6) * 0.5 * dist2 else 0
                 log.append(dict(iter=it, objective=f, inf_pr=pr, inf_du=du, kkt=err,
                                 alpha=alpha, nu=nu, qp_iters=qp_it, qp_time=qp_t,
-                                qp_status=qe.status, restoration=True, soc=False, hess_mod=0))
+                                qp_status=trace[-1][1], restoration=True, soc=False,
+                                hess_mod=0, trace=trace))
                 if self.verbose:
                     print(f"{it:5d} {f:16.9e} {pr:9.2e} {du:9.2e} {err:9.2e} {alpha:6.1e} "
-                          f"{nu:7.1e} {qp_it:6d} {1e3 * qp_t:7.1f}  {qe.status} R")
+                          f"{nu:7.1e} {qp_it:6d} {1e3 * qp_t:7.1f}  {trace[-1][1]} R")
                 if stall >= self.infeasible_stall_iters:
                     status = Status.INFEASIBLE
                     message = (f"feasibility restoration stalled for {stall} iterations at "
@@ -860,15 +921,27 @@ class SqpOsqpBackend(Backend):
                                f"(local infeasibility)")
                     break
                 continue
+            if not qres.ok and not relaxed and ("maximum iter" in qres.status
+                                                or qres.status == "solved inaccurate"):
+                upd2 = dict(upd, max_iter=10 * self.qp_max_iter)
+                tag[0] = "retry"
+                prev = qres, v, y
+                qres, v, y = run(qp, Px, jnz, q, lo_g, up_g, lo_x, up_x, nu, v, y, upd2)
+                if not qres.ok and prev[0].status == "solved inaccurate" and \
+                        qres.status not in ("solved inaccurate",):
+                    qres, v, y = prev
+                if not qres.ok and qres.status == "solved inaccurate" and \
+                        np.isfinite(qres.d).all():
+                    qres.ok = True  # met OSQP's relaxed tolerances; the line search decides
             if not qres.ok:
                 status = Status.FAILED
                 message = (f"QP subproblem failed at SQP iteration {it}: OSQP status "
-                           f"'{qres.status}' (step rejected)")
+                           f"'{qres.status}' (step rejected; QP trace {trace})")
                 break
 
             d = qres.d
             jd = sp.csc_matrix((jnz, model.J_indices, model.J_indptr), shape=(m, n)) @ d
-            y_g, y_x = self._unaugment(model, qres, jd, lbg - g, mu_used)
+            y_g, y_x = self._unaugment(model, qres, jd, rhs_used, mu_used)
             # ---- merit penalty update (Byrd-Nocedal-Waltz)
             lin1 = float(self._viol(g + jd, lbg, ubg).sum())
             P = sp.csc_matrix((Px, model.P_indices, model.P_indptr), shape=(n, n))
@@ -905,18 +978,14 @@ class SqpOsqpBackend(Backend):
                     if alpha == 1.0 and self.soc and m > 0 and not relaxed:
                         # second-order correction: J d_c in bounds - (g(x+d) - J d)
                         corr = gt - jd
-                        q_s = gf
-                        Jfull_s = sp.csc_matrix((jnz, model.J_indices, model.J_indptr),
-                                                shape=(m, n))
-                        if mu_used and model.eq_rows.size:
-                            bs = np.zeros(m)
-                            bs[model.eq_rows] = (lbg - corr)[model.eq_rows]
-                            q_s = gf - mu_used * (Jfull.T @ bs)
+                        q_s = q_for(lbg - corr)
+                        Jfull_s = Jfull
                         qs, _, _ = qp.solve(Px, jnz, q_s, lbg - corr, ubg - corr, lo_x,
                                             up_x, nu, v, y, upd)
                         prof["qp"] += qs.time
                         prof["qp_iters"] += qs.iters
                         qp_it += qs.iters
+                        trace.append(("soc", qs.status, qs.iters))
                         qp_t += qs.time
                         if qs.ok:
                             xs = np.clip(x + qs.d, lbx, ubx)
@@ -943,15 +1012,20 @@ class SqpOsqpBackend(Backend):
             # ---- regularisation update: shrink after full steps, grow after short ones
             if self.convexify_mode == "finsler":
                 sc = max(1.0, float(np.abs(hnz).max(initial=0.0)))
-                if alpha >= 1.0:
-                    fin["delta"] = fin["delta"] / 4.0
+                if alpha >= 1.0 and not (soc_used and self.soc_keeps_delta):
+                    fin["delta"] = fin["delta"] / self.delta_decrease
                     if fin["delta"] < self.delta_min * sc:
                         fin["delta"] = 0.0
-                else:
-                    fin["delta"] = max(4.0 * fin["delta"], self.delta_first * sc)
+                elif alpha < 1.0:
+                    fin["delta"] = max(self.delta_increase * fin["delta"],
+                                       self.delta_first * sc)
             # ---- accept
             x = xt
-            lam_g, lam_x = y_g, y_x
+            if self.dual_step == "full" or alpha >= 1.0:
+                lam_g, lam_x = y_g, y_x
+            else:  # damped like the primal step
+                lam_g = lam_g + alpha * (y_g - lam_g)
+                lam_x = lam_x + alpha * (y_x - lam_x)
             ws_x = (1.0 - alpha) * d if not soc_used else None
             ws_y = np.concatenate([y_g, y_x[bounded]])
             te = time.perf_counter()
@@ -961,7 +1035,7 @@ class SqpOsqpBackend(Backend):
             row = dict(iter=it, objective=f, inf_pr=pr, inf_du=du, kkt=err, alpha=alpha,
                        nu=nu, qp_iters=qp_it, qp_time=qp_t, qp_status=qres.status,
                        relaxed=relaxed, soc=soc_used, hess_mod=n_mod, mu=mu_used,
-                       polish=qres.polish,
+                       polish=qres.polish, trace=trace,
                        delta=delta_used)
             log.append(row)
             if self.verbose:
