@@ -1,0 +1,105 @@
+"""Benchmark every available backend on a set of NLPs.
+
+    PYTHONPATH=. python bench/backends.py                 # cart-pole N = 100, 400, 1000
+    PYTHONPATH=. python bench/backends.py --nodes 100 400 --backends ipopt sqp-osqp
+
+Problems are registered in ``PROBLEMS`` as ``name -> (callable(size) -> NLP, default sizes)``;
+the main branch adds its gait identification problem with :func:`register_problem`.
+Each (problem, size, backend) is solved once to build/cache the solver, then timed over
+``--repeat`` solves (best wall time is reported; the first, cold, solve is shown too).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from backends import NLP, available_backends, get_backend  # noqa: E402
+from backends import problems as P  # noqa: E402
+
+PROBLEMS: dict[str, tuple[Callable[[int], NLP], tuple[int, ...]]] = {}
+
+
+def register_problem(name: str, make: Callable[[int], NLP], sizes: Sequence[int]) -> None:
+    """Add a problem family: ``make(size)`` returns an NLP."""
+    PROBLEMS[name] = (make, tuple(sizes))
+
+
+register_problem("cartpole", lambda N: P.cartpole_swingup(N).nlp, (100, 400, 1000))
+
+
+def run(problems, backends, repeat=1, sizes=None, options=None):
+    rows = []
+    for pname in problems:
+        make, default_sizes = PROBLEMS[pname]
+        for size in sizes or default_sizes:
+            nlp = make(size)
+            ref_time = None
+            for bname in backends:
+                b = get_backend(bname, **(options or {}).get(bname, {}))
+                t0 = time.perf_counter()
+                res = b.solve(nlp)
+                cold = time.perf_counter() - t0
+                best = res
+                for _ in range(repeat):
+                    r = b.solve(nlp)
+                    if r.wall_time_s < best.wall_time_s or best is res:
+                        best = r
+                if bname == "ipopt":
+                    ref_time = best.wall_time_s
+                prof = best.stats.get("profile", {}) if best.stats else {}
+                rows.append(dict(problem=pname, size=size, n=nlp.n, m=nlp.m, backend=bname,
+                                 status=best.status.value, iters=best.iterations,
+                                 time=best.wall_time_s, cold=cold, objective=best.objective,
+                                 viol=best.constraint_violation, profile=prof,
+                                 ratio=None))
+            for r in rows:
+                if r["problem"] == pname and r["size"] == size and ref_time:
+                    r["ratio"] = r["time"] / ref_time
+    return rows
+
+
+def print_table(rows):
+    hdr = (f"{'problem':10s} {'N':>5s} {'n':>6s} {'m':>6s} {'backend':10s} {'status':16s} "
+           f"{'iter':>5s} {'time[s]':>9s} {'cold[s]':>9s} {'objective':>18s} {'viol':>8s} "
+           f"{'x ipopt':>8s}")
+    print(hdr)
+    print("-" * len(hdr))
+    for r in rows:
+        ratio = f"{r['ratio']:8.2f}" if r["ratio"] is not None else f"{'-':>8s}"
+        print(f"{r['problem']:10s} {r['size']:5d} {r['n']:6d} {r['m']:6d} {r['backend']:10s} "
+              f"{r['status']:16s} {r['iters']:5d} {r['time']:9.4f} {r['cold']:9.4f} "
+              f"{r['objective']:18.10f} {r['viol']:8.1e} {ratio}")
+    prof_rows = [r for r in rows if r["profile"]]
+    if prof_rows:
+        print("\nsqp-osqp time split [s] (best run):")
+        keys = ["eval", "hess", "convexify", "qp", "line_search", "kkt", "total"]
+        print(f"{'problem':10s} {'N':>5s} " + " ".join(f"{k:>11s}" for k in keys)
+              + f" {'qp_iters':>9s}")
+        for r in prof_rows:
+            p = r["profile"]
+            print(f"{r['problem']:10s} {r['size']:5d} "
+                  + " ".join(f"{p.get(k, 0.0):11.4f}" for k in keys)
+                  + f" {p.get('qp_iters', 0):9d}")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--problems", nargs="+", default=list(PROBLEMS))
+    ap.add_argument("--nodes", "--sizes", nargs="+", type=int, default=None)
+    ap.add_argument("--backends", nargs="+", default=available_backends())
+    ap.add_argument("--repeat", type=int, default=1)
+    args = ap.parse_args(argv)
+    backends = sorted(args.backends, key=lambda b: b != "ipopt")  # ipopt first (reference)
+    rows = run(args.problems, backends, repeat=args.repeat, sizes=args.nodes)
+    print_table(rows)
+    return rows
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,118 @@
+"""sqp-osqp specifics: agreement with IPOPT on collocation, fixed OSQP patterns, options."""
+
+import numpy as np
+import osqp
+import pytest
+
+from backends import Status, get_backend
+from backends import problems as P
+from backends.sqp_osqp import _MODELS, SqpOsqpBackend
+
+
+def _compare_cartpole(N):
+    nlp = P.cartpole_swingup(N).nlp
+    ref = get_backend("ipopt").solve(nlp)
+    assert ref.converged, ref.message
+    res = get_backend("sqp-osqp").solve(nlp)
+    assert res.status is Status.CONVERGED, res.message
+    assert res.objective == pytest.approx(ref.objective, rel=1e-6)
+    assert res.constraint_violation <= 1e-6
+    return res, ref
+
+
+@pytest.mark.parametrize("N", [100, 400])
+def test_cartpole_matches_ipopt(N):
+    _compare_cartpole(N)
+
+
+@pytest.mark.slow
+def test_cartpole_1000_matches_ipopt(request):
+    if "slow" not in (request.config.getoption("markexpr", "") or ""):
+        pytest.skip("slow: select with -m slow")
+    _compare_cartpole(1000)
+
+
+def test_osqp_patterns_fixed_and_solver_persistent(monkeypatch):
+    """One OSQP setup per QP kind per solve; every update keeps P/A value lengths."""
+    setups, lengths = [], set()
+    orig_setup, orig_update = osqp.OSQP.setup, osqp.OSQP.update
+
+    def setup(self, P, q, A, l, u, **kw):  # noqa: E741
+        setups.append((P.nnz, A.nnz))
+        self._pinid_nnz = (P.nnz, A.nnz)
+        return orig_setup(self, P, q, A, l, u, **kw)
+
+    def update(self, **kw):
+        if "Px" in kw:
+            assert kw["Px"].size == self._pinid_nnz[0]
+            lengths.add(("P", kw["Px"].size))
+        if "Ax" in kw:
+            assert kw["Ax"].size == self._pinid_nnz[1]
+            lengths.add(("A", kw["Ax"].size))
+        return orig_update(self, **kw)
+
+    monkeypatch.setattr(osqp.OSQP, "setup", setup)
+    monkeypatch.setattr(osqp.OSQP, "update", update)
+    res = get_backend("sqp-osqp").solve(P.cartpole_swingup(60).nlp)
+    assert res.converged, res.message
+    assert 1 <= len(setups) <= 2  # plain QP (+ elastic normal-step QP if needed)
+    assert res.iterations > len(setups)
+    assert {k for k, _ in lengths} == {"P", "A"}
+
+
+def test_model_cached_per_nlp():
+    nlp = P.hs071().nlp
+    b = get_backend("sqp-osqp")
+    b.solve(nlp)
+    models = dict(_MODELS[nlp])
+    b.solve(nlp)
+    assert dict(_MODELS[nlp]) == models
+
+
+def test_gauss_newton_option():
+    tp = P.rosenbrock()
+    res = get_backend("sqp-osqp", hessian="gauss-newton").solve(tp.nlp)
+    assert res.converged, res.message
+    np.testing.assert_allclose(res.x, tp.x_star, atol=1e-6)
+    res = get_backend("sqp-osqp", hessian="auto").solve(tp.nlp)
+    assert res.converged
+
+
+def test_gauss_newton_needs_residuals():
+    with pytest.raises(ValueError, match="residuals"):
+        get_backend("sqp-osqp", hessian="gauss-newton").solve(P.hs071().nlp)
+
+
+@pytest.mark.parametrize("convexify", ["finsler", "abs", "clip"])
+def test_convexification_modes(convexify):
+    res = get_backend("sqp-osqp", convexify=convexify).solve(P.hs071().nlp)
+    assert res.converged, res.message
+    assert res.objective == pytest.approx(17.0140172891563, rel=1e-7)
+
+
+def test_bad_options():
+    with pytest.raises(ValueError):
+        SqpOsqpBackend(hessian="bfgs")
+    with pytest.raises(ValueError):
+        SqpOsqpBackend(convexify="magic")
+
+
+def test_qp_iteration_limit_is_not_infeasible():
+    res = get_backend("sqp-osqp", qp_max_iter=1).solve(P.hs071().nlp)
+    assert res.status is not Status.INFEASIBLE
+    assert res.status is not Status.CONVERGED or res.iterations > 0
+
+
+def test_verbose_log(capsys):
+    res = get_backend("sqp-osqp", verbose=True).solve(P.hs035().nlp)
+    out = capsys.readouterr().out
+    assert "iter" in out and "objective" in out and "qp_it" in out
+    assert res.stats["log"] and {"iter", "objective", "inf_pr", "inf_du", "alpha",
+                                 "qp_iters", "qp_time"} <= set(res.stats["log"][0])
+
+
+def test_tolerances_passable():
+    loose = get_backend("sqp-osqp", tol=1e-3).solve(P.hs071().nlp)
+    tight = get_backend("sqp-osqp", tol=1e-10).solve(P.hs071().nlp)
+    assert loose.converged and tight.converged
+    assert loose.iterations <= tight.iterations
