@@ -487,10 +487,14 @@ class SqpOsqpBackend(Backend):
         dual_inf_tol: float = 1.0,
         compl_inf_tol: float = 1e-4,
         max_iter: int = 500,
+        acceptable_tol: float = 1e-6,
+        acceptable_iter: int = 15,
+        acceptable_constr_viol_tol: float = 1e-2,
+        acceptable_dual_inf_tol: float = 1e10,
         hessian: str = "exact",
         convexify: str = "finsler",
         mu_init: float = 1e-2,
-        mu_max: float = 1e4,
+        mu_max: float = 1e5,
         delta_first: float = 1e-4,
         delta_min: float = 1e-8,
         max_delta_trials: int = 20,
@@ -517,11 +521,14 @@ class SqpOsqpBackend(Backend):
         restoration_stationary_tol: float = 1e-6,
         composite_min_ratio: float = 0.1,
         normal_prox: float = 1e-8,
+        elastic_weight: float = 1e3,
+        infeasible_qp: str = "relaxed",
         dual_step: str = "damped",
         delta_decrease: float = 2.0,
         delta_increase: float = 4.0,
         soc_keeps_delta: bool = False,
-        delta_inertia_factor: float = 8.0,
+        delta_inertia_factor: float = 2.0,
+        delta_init: float = 1e-3,
     ):
         if hessian not in ("exact", "gauss-newton", "auto"):
             raise ValueError(f"hessian must be 'exact', 'gauss-newton' or 'auto', got {hessian!r}")
@@ -532,6 +539,10 @@ class SqpOsqpBackend(Backend):
         self.dual_inf_tol = float(dual_inf_tol)
         self.compl_inf_tol = float(compl_inf_tol)
         self.max_iter = int(max_iter)
+        self.acceptable_tol = float(acceptable_tol)
+        self.acceptable_iter = int(acceptable_iter)
+        self.acceptable_constr_viol_tol = float(acceptable_constr_viol_tol)
+        self.acceptable_dual_inf_tol = float(acceptable_dual_inf_tol)
         self.hessian = hessian
         self.convexify_mode = convexify
         self.mu_init = float(mu_init)
@@ -572,6 +583,10 @@ class SqpOsqpBackend(Backend):
         self.restoration_stationary_tol = float(restoration_stationary_tol)
         self.composite_min_ratio = float(composite_min_ratio)
         self.normal_prox = float(normal_prox)
+        self.elastic_weight = float(elastic_weight)
+        if infeasible_qp not in ("relaxed", "elastic"):
+            raise ValueError(f"infeasible_qp must be 'relaxed' or 'elastic', got {infeasible_qp!r}")
+        self.infeasible_qp = infeasible_qp
         if dual_step not in ("damped", "full"):
             raise ValueError(f"dual_step must be 'damped' or 'full', got {dual_step!r}")
         self.dual_step = dual_step
@@ -579,6 +594,7 @@ class SqpOsqpBackend(Backend):
         self.delta_increase = float(delta_increase)
         self.soc_keeps_delta = bool(soc_keeps_delta)
         self.delta_inertia_factor = float(delta_inertia_factor)
+        self.delta_init = float(delta_init)
         self.last_log: list[dict] = []
 
     # ------------------------------------------------------------------ helpers
@@ -715,7 +731,8 @@ class SqpOsqpBackend(Backend):
         ws_x = None
         ws_y = None
         stall = 0
-        fin = {"mu": 0.0, "delta": 0.0}  # Finsler / regularisation state
+        n_acceptable = 0
+        fin = {"mu": 0.0, "delta": self.delta_init}  # Finsler / regularisation state
         composite_mode = False  # linearisation was infeasible: skip the plain QP
         rho_lm = self.restoration_prox
         delta_used = 0.0
@@ -745,6 +762,15 @@ class SqpOsqpBackend(Backend):
                 status = Status.CONVERGED
                 message = (f"converged: scaled KKT error {err:.2e} <= tol {self.tol:g} "
                            f"(inf_pr {pr:.1e}, inf_du {du:.1e}, compl {co:.1e})")
+                break
+            acceptable = (err <= self.acceptable_tol and pr <= self.acceptable_constr_viol_tol
+                          and du <= self.acceptable_dual_inf_tol)
+            n_acceptable = n_acceptable + 1 if acceptable else 0
+            if self.acceptable_iter > 0 and n_acceptable >= self.acceptable_iter:
+                status = Status.CONVERGED
+                message = (f"converged to the acceptable level only: scaled KKT error "
+                           f"{err:.2e} <= acceptable_tol {self.acceptable_tol:g} for "
+                           f"{n_acceptable} iterations (tol {self.tol:g} not reached)")
                 break
             if it >= self.max_iter:
                 status = Status.ITERATION_LIMIT
@@ -847,7 +873,8 @@ class SqpOsqpBackend(Backend):
                                f"constraints infeasible and the least-squares violation "
                                f"cannot be reduced (max violation {pr:.3e})")
                     break
-                if lin_pred >= self.composite_min_ratio * 0.5 * dist2:
+                if lin_pred >= self.composite_min_ratio * 0.5 * dist2 and \
+                        self.infeasible_qp == "relaxed":
                     margin = 1e-6 * np.abs(sn) + 1e-9
                     lo_r = lo_g - np.where(sn > 0, sn + margin, 0.0)
                     up_r = up_g - np.where(sn < 0, sn - margin, 0.0)
@@ -858,7 +885,19 @@ class SqpOsqpBackend(Backend):
                                      qe.d, ws_y, upd)
                     if qrel.ok:
                         qres, relaxed, rhs_used = qrel, True, lo_r
-                        composite_mode = float(np.abs(sn).max()) > 1e-2 * self.constr_viol_tol
+                if lin_pred >= self.composite_min_ratio * 0.5 * dist2 and not relaxed and \
+                        self.infeasible_qp == "elastic":
+                    # l2-elastic optimality QP (always feasible):
+                    # min model + w/2 ||s||^2,  J d + s in [lbg-g, ubg-g]
+                    tag[0] = "elastic"
+                    w_el = self.elastic_weight * max(1.0, nu)
+                    qel, v, y = run(qp_el, Px, jnz, q, lo_g, up_g, lo_x, up_x, w_el,
+                                    qe.d, None, upd)
+                    if qel.ok:
+                        qres, relaxed, rhs_used = qel, True, lo_g
+                        v, y = v[:n], None
+                # skip the plain QP next time while the linearisation stays infeasible
+                composite_mode = float(np.abs(sn).max()) > 1e-2 * self.constr_viol_tol
                 if not relaxed:
                     # pure restoration: Levenberg-Marquardt step on 1/2 ||viol(g)||^2
                     Pr[model.P_diag_pos] = rho_lm
@@ -967,12 +1006,13 @@ class SqpOsqpBackend(Backend):
             if dphi >= 0:
                 dphi = -1e-12 * max(1.0, abs(phi0))
             soc_used = False
+            roundoff = 10.0 * np.finfo(float).eps * max(1.0, abs(phi0))  # IPOPT-like relaxation
             while alpha >= self.alpha_min:
                 xt = np.clip(x + alpha * d, lbx, ubx)
                 ft, gt = model.fg(xt)
                 if np.isfinite(ft) and np.isfinite(gt).all():
                     phit = ft + nu * float(self._viol(gt, lbg, ubg).sum())
-                    if phit <= phi0 + self.armijo * alpha * dphi or small:
+                    if phit <= phi0 + self.armijo * alpha * dphi + roundoff or small:
                         accepted = True
                         break
                     if alpha == 1.0 and self.soc and m > 0 and not relaxed:
@@ -992,7 +1032,7 @@ class SqpOsqpBackend(Backend):
                             fs, gs = model.fg(xs)
                             if np.isfinite(fs) and np.isfinite(gs).all():
                                 phis = fs + nu * float(self._viol(gs, lbg, ubg).sum())
-                                if phis <= phi0 + self.armijo * dphi:
+                                if phis <= phi0 + self.armijo * dphi + roundoff:
                                     d = qs.d
                                     jds = Jfull_s @ d
                                     y_g, y_x = self._unaugment(model, qs, jds, lbg - corr,
@@ -1004,6 +1044,13 @@ class SqpOsqpBackend(Backend):
                 alpha *= self.backtrack
             prof["line_search"] += time.perf_counter() - tl
             if not accepted:
+                if acceptable:
+                    status = Status.CONVERGED
+                    message = (f"converged to the acceptable level only: no further merit "
+                               f"decrease possible at scaled KKT error {err:.2e} <= "
+                               f"acceptable_tol {self.acceptable_tol:g} (tol {self.tol:g} "
+                               f"not reached)")
+                    break
                 status = Status.FAILED
                 message = (f"line search failed at SQP iteration {it} (KKT error {err:.2e}, "
                            f"directional derivative {dphi:.2e})")
