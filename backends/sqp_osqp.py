@@ -1,20 +1,34 @@
-"""pinid's own SQP: convexified exact (or Gauss-Newton) Hessian, OSQP subproblems,
-l1 merit line search with second-order correction, elastic mode for infeasible
-linearisations, IPOPT-like scaled KKT termination.
+"""pinid's own SQP with OSQP subproblems.
 
 QP at iterate x with multipliers lam (CasADi sign convention, L = f + lam_g'g + lam_x'x):
 
-    min_d  1/2 d'P d + grad_f'd   s.t.  lbg - g <= J d <= ubg - g,   lbx - x <= d <= ubx - x
+    min_d  1/2 d'P d + q'd   s.t.  lbg - g <= J d <= ubg - g,   lbx - x <= d <= ubx - x
 
-with P = H(x, lam_g) made positive semidefinite.  One ``osqp.OSQP`` object is set up per
-solve with fixed P/A sparsity patterns; later iterations only ``update`` the values.
+* Hessian: exact Lagrangian Hessian H(x, lam_g), made convex *without changing the QP
+  solution* by a Finsler/augmented-Lagrangian term on the equality constraints,
+  P = H + delta I + mu (J_E'J_E + sum_fixed e_i e_i'), q = grad f - mu J_E' b_E.  mu is the
+  smallest tried value for which a sparse LDL' (CasADi "ldl") shows P positive definite;
+  delta is an inertia-correcting regularisation that grows when no mu <= mu_max works and
+  shrinks after full steps.  Fallbacks/options: eigenvalue modification ("abs"/"clip") on
+  the connected blocks of the Hessian sparsity graph, or Gauss-Newton (nlp.residuals).
+* One persistent ``osqp.OSQP`` per QP kind per solve; P (upper-triangular CSC) and A = [J; E]
+  (E selects bounded variables) have fixed sparsity patterns with structural zeros kept,
+  so every ``update(Px=..., Ax=...)`` has the same lengths.  Primal and dual warm starts,
+  accuracy tightened with the KKT error, polishing near the end.
+* Globalisation: l1 merit line search (Byrd-Nocedal-Waltz penalty update) with a
+  second-order correction.  Infeasible linearisations: composite step (Gauss-Newton normal
+  step, optimality QP with bounds relaxed by its residual), Levenberg-Marquardt
+  restoration, local-infeasibility detection.  A step from a failed QP is never taken.
+* Termination: IPOPT-like scaled KKT error <= tol with constr_viol_tol, dual_inf_tol,
+  compl_inf_tol; acceptable level (acceptable_tol for acceptable_iter iterations) is
+  reported as converged with a message saying so.
 """
 
 from __future__ import annotations
 
 import time
 import weakref
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
@@ -237,24 +251,6 @@ class _Model:
 
         return check
 
-    def is_psd(self, Px: np.ndarray, eps: float) -> bool:
-        """Inertia test by a symmetric sparse LU (diagonal pivots, symmetric ordering):
-        the signs of U's diagonal are the signs of D in P + eps I = L D L'."""
-        from scipy.sparse.linalg import splu
-
-        n = self.n
-        U = sp.csc_matrix((Px, self.P_indices, self.P_indptr), shape=(n, n))
-        full = (U + sp.triu(U, 1).T).tocsc()
-        full = full + eps * sp.identity(n, format="csc")
-        try:
-            lu = splu(full, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                      options={"SymmetricMode": True})
-        except RuntimeError:  # exactly singular
-            return False
-        if not np.array_equal(lu.perm_r, lu.perm_c):
-            return False  # off-diagonal pivoting happened: inertia not readable
-        return bool((lu.U.diagonal() > 0).all())
-
     def convexify(self, hnz: np.ndarray, mode: str, floor_rel: float, reg: float):
         """P values (upper CSC, fixed pattern) from H values; returns (Px, n_modified)."""
         Px = np.zeros(self.nnz_p)
@@ -315,10 +311,9 @@ class _Lookup:
 def _min_eig(model: _Model, hnz, cv, hidx) -> float:
     """Smallest eigenvalue of the H block on variables cv (sparse Lanczos, dense if small)."""
     n = model.n
-    cols = np.repeat(np.arange(n), np.diff(model.H_indptr))
     H = sp.csc_matrix((hnz, model.H_indices, model.H_indptr), shape=(n, n))
     H = (H + sp.triu(H, 1).T).tocsc()[cv][:, cv]
-    del cols, hidx
+    del hidx
     try:
         if cv.size <= 2000:
             return float(np.linalg.eigvalsh(H.toarray())[0])
@@ -453,11 +448,6 @@ class _QP:
 
 
 # ============================================================================ SQP
-@dataclass
-class _Log:
-    rows: list = field(default_factory=list)
-
-
 class SqpOsqpBackend(Backend):
     """SQP with OSQP subproblems (see module docstring).
 

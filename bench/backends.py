@@ -53,8 +53,9 @@ def run(problems, backends, repeat=1, sizes=None, options=None):
                 if bname == "ipopt":
                     ref_time = best.wall_time_s
                 prof = best.stats.get("profile", {}) if best.stats else {}
+                st = best.status.value + ("*" if "acceptable" in best.message.lower() else "")
                 rows.append(dict(problem=pname, size=size, n=nlp.n, m=nlp.m, backend=bname,
-                                 status=best.status.value, iters=best.iterations,
+                                 status=st, iters=best.iterations,
                                  time=best.wall_time_s, cold=cold, objective=best.objective,
                                  viol=best.constraint_violation, profile=prof,
                                  ratio=None))
@@ -75,6 +76,8 @@ def print_table(rows):
         print(f"{r['problem']:10s} {r['size']:5d} {r['n']:6d} {r['m']:6d} {r['backend']:10s} "
               f"{r['status']:16s} {r['iters']:5d} {r['time']:9.4f} {r['cold']:9.4f} "
               f"{r['objective']:18.10f} {r['viol']:8.1e} {ratio}")
+    if any(r["status"].endswith("*") for r in rows):
+        print("* converged to the acceptable level only (tol not reached; see Result.message)")
     prof_rows = [r for r in rows if r["profile"]]
     if prof_rows:
         print("\nsqp-osqp time split [s] (best run):")
