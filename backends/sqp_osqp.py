@@ -805,7 +805,8 @@ class SqpOsqpBackend(Backend):
 
             # ---- QP
             eps = float(np.clip(self.qp_eps_factor * err, self.qp_eps_min, self.qp_eps_max))
-            upd = {"eps_abs": eps, "eps_rel": eps, "polishing": bool(err < self.polish_below),
+            upd = {"eps_abs": eps, "eps_rel": eps,
+                   "polishing": bool(err < self.polish_below and qp.nrows > 0),
                    "max_iter": self.qp_max_iter}
             lo_g, up_g = lbg - g, ubg - g
             lo_x, up_x = lbx - x, ubx - x
