@@ -1,0 +1,1 @@
+"""pinid: identify how people control their walking."""
