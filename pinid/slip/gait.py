@@ -16,7 +16,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize, root
+from scipy.optimize import root
 
 from .errors import NoGaitError, SlipInputError
 from .model import energy, step, xdot_from_energy
@@ -114,12 +114,14 @@ def fixed_point(
     y: float | None = None,
     guess=None,
     tol: float = 1e-11,
+    eigenvalues: bool = True,
 ) -> PeriodicGait:
     """VLO fixed point with fixed inputs (k, alpha) for both legs.
 
     Exactly one of ``E`` (normalised energy), ``xdot`` or ``y`` selects the gait within the
     one-parameter family (energy is conserved). ``guess`` = (xdot, y, ydot) starts the Newton
-    solve (default 0.35, 0.97, 0).
+    solve (default 0.35, 0.97, 0). ``eigenvalues=False`` skips the stability analysis (the
+    eigenvalues are then NaN).
     """
     given = [v is not None for v in (E, xdot, y)]
     if sum(given) != 1:
@@ -159,15 +161,49 @@ def fixed_point(
             return np.array([BIG, BIG])
         return (Qn - Q)[idx]
 
-    sol = root(res, p0, method="hybr", options={"xtol": 1e-13})
-    r = res(sol.x)
-    rn = float(np.max(np.abs(r)))
+    x, rn = _newton2(res, p0, tol)
+    if not rn < tol:
+        sol = root(res, p0, method="hybr", options={"xtol": 1e-13})
+        x, rn = sol.x, float(np.max(np.abs(res(sol.x))))
     if not rn < tol * 100:
         raise NoGaitError(
             f"no periodic gait for k={k:.4g}, alpha={alpha:.4g} "
             f"(E={E}, xdot={xdot}, y={y}); residual {rn:.2e}"
         )
-    return _finish(unpack(sol.x), k, alpha, rn)
+    if not eigenvalues:
+        return PeriodicGait(Q=unpack(x), U=np.array([k, alpha], float), E=float(energy(
+            unpack(x), k)), eigenvalues=np.full(3, np.nan + 0j), residual=rn)
+    return _finish(unpack(x), k, alpha, rn)
+
+
+def _newton2(res, p0, tol, h=1e-7, maxit=12):
+    """Newton with a forward-difference Jacobian for a 2-D fixed-point residual."""
+    x = np.array(p0, dtype=float)
+    r = res(x)
+    for _ in range(maxit):
+        rn = float(np.max(np.abs(r)))
+        if rn < tol:
+            return x, rn
+        Jm = np.empty((2, 2))
+        for j in range(2):
+            d = np.zeros(2)
+            d[j] = h
+            Jm[:, j] = (res(x + d) - r) / h
+        try:
+            dx = np.linalg.solve(Jm, -r)
+        except np.linalg.LinAlgError:
+            return x, rn
+        t = 1.0
+        for _ in range(8):
+            xn = x + t * dx
+            rnew = res(xn)
+            if np.max(np.abs(rnew)) < rn:
+                break
+            t *= 0.5
+        else:
+            return x, rn
+        x, r = xn, rnew
+    return x, float(np.max(np.abs(r)))
 
 
 def periodic_gait_near(
@@ -176,77 +212,69 @@ def periodic_gait_near(
     scale=None,
     bounds=None,
     guess=None,
-    maxiter: int = 60,
+    maxiter: int = 50,
 ) -> PeriodicGait:
     """Periodic gait (Q, U) closest to ``z_target`` = (xdot, y, ydot, k, alpha).
 
-    Minimises the scaled distance ||(z - z_target)/scale||² subject to F(Q, U, U) = Q (periodic
-    with the same inputs for both legs) and ``bounds`` (5 (lo, hi) pairs; default: y <= 1 and
-    the inputs within ±50 % / ±0.3 rad of the target). SLSQP with finite-difference Jacobians.
+    Minimises the scaled distance ||(z - z_target)/scale||² over the periodic set (the same
+    inputs for both legs) within ``bounds`` on (y, k, alpha) (default: y < 1, k within ±50 %,
+    alpha within ±0.3 rad of the target). The periodic set is three-dimensional (energy is
+    conserved, so for given k, alpha the gaits form a one-parameter family); it is parametrised
+    by (y, k, alpha), the fixed point's xdot, ydot being solved by Newton for each, and the
+    distance is minimised by bounded least squares (the paper used fmincon on the whole state).
     """
+    from scipy.optimize import least_squares
+
     zt = np.asarray(z_target, dtype=float).reshape(-1)
     if zt.shape != (5,) or not np.all(np.isfinite(zt)):
         raise SlipInputError("z_target", "5 finite numbers (xdot, y, ydot, k, alpha)", zt)
     s = np.array([0.03, 0.03, 0.01, 3.0, 0.02]) if scale is None else np.asarray(scale, float)
     if bounds is None:
         bounds = [
-            (0.05, 2.0),
             (0.5, 0.999),
-            (-0.3, 0.3),
             (0.5 * zt[3], 1.5 * zt[3]),
             (max(0.3, zt[4] - 0.3), min(1.55, zt[4] + 0.3)),
         ]
     lo = np.array([b[0] for b in bounds])
     hi = np.array([b[1] for b in bounds])
-    z0 = zt.copy() if guess is None else np.asarray(guess, float)
-    z0 = np.clip(z0, lo, hi)
-    # equality constraint c(z) = F(Q, U, U) - Q = 0 (3 rows, rank 3 thanks to the inputs)
+    g0 = zt if guess is None else np.asarray(guess, float)
+    last = {"Q": np.array([g0[0], g0[1], 0.0])}
     cache: dict = {}
 
-    def c(z):
-        key = z.tobytes()
+    def gait(p):
+        key = p.tobytes()
         if key not in cache:
             try:
-                r = step(z[:3], z[3], z[3], z[4])
-            except SlipInputError:
-                r = None
-            cache[key] = (r.Q - z[:3]) if (r is not None and r.ok) else np.full(3, 1.0)
+                gp = fixed_point(p[1], p[2], y=p[0], guess=last["Q"], tol=1e-10,
+                                 eigenvalues=False)
+                last["Q"] = gp.Q
+                cache[key] = gp.Q
+            except (NoGaitError, SlipInputError):
+                cache[key] = None
         return cache[key]
 
-    def cjac(z, h=1e-6):
-        c0 = c(z)
-        C = np.zeros((3, 5))
-        for j in range(5):
-            d = np.zeros(5)
-            d[j] = h
-            C[:, j] = (c(z + d) - c0) / h
-        return C
+    def res(p):
+        Q = gait(p)
+        if Q is None:
+            return np.full(5, 1e3)
+        return (np.concatenate([Q, p[1:]]) - zt) / s
 
-    w = 1.0 / s**2
-
-    def obj(z):
-        return float(np.sum(w * (z - zt) ** 2))
-
-    def grad(z):
-        return 2.0 * w * (z - zt)
-
-    res = minimize(
-        obj,
-        z0,
-        jac=grad,
-        method="SLSQP",
-        bounds=list(zip(lo, hi, strict=True)),
-        constraints=[{"type": "eq", "fun": c, "jac": cjac}],
-        options={"maxiter": maxiter, "ftol": 1e-14},
-    )
-    z = res.x
-    if float(np.max(np.abs(c(z)))) > 1e-6:
-        raise NoGaitError(f"periodic-gait optimisation near {zt} did not converge ({res.message})")
-    # polish on the fixed-point manifold: keep y, k, alpha and solve xdot, ydot exactly
-    try:
-        return fixed_point(z[3], z[4], y=z[1], guess=z[:3])
-    except NoGaitError:
-        return _finish(z[:3], z[3], z[4], float(np.max(np.abs(c(z)))))
+    p0 = np.clip(np.array([g0[1], g0[3], g0[4]]), lo, hi)
+    if gait(p0) is None:
+        # the family at these inputs may exist only at other heights
+        for yv in np.linspace(lo[0], hi[0], 30):
+            last["Q"] = np.array([g0[0], yv, 0.0])
+            if gait(np.array([yv, p0[1], p0[2]])) is not None:
+                p0 = np.array([yv, p0[1], p0[2]])
+                break
+        else:
+            raise NoGaitError(f"no periodic gait near {zt}")
+    sol = least_squares(res, p0, bounds=(lo, hi), diff_step=1e-5, xtol=1e-8, ftol=1e-10,
+                        max_nfev=maxiter)
+    Q = gait(sol.x)
+    if Q is None:
+        raise NoGaitError(f"periodic-gait optimisation near {zt} ended off the periodic set")
+    return fixed_point(sol.x[1], sol.x[2], y=sol.x[0], guess=Q)
 
 
 def table1_gait() -> PeriodicGait:
