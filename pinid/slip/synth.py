@@ -58,9 +58,9 @@ class SynthConfig:
     alpha_spread: float = 0.02
     xdot_spread: float = 0.015
     gamma: float = 0.5
-    sigma_energy: float = 0.006
-    sigma_ydot: float = 0.01
-    sigma_u: tuple[float, float] = (0.15, 0.0015)
+    sigma_energy: float = 0.004
+    sigma_ydot: float = 0.006
+    sigma_u: tuple[float, float] = (0.05, 0.003)
     max_restarts: int = 1
     max_open_loop_radius: float = 1.45
     g: float = 9.81
@@ -142,8 +142,12 @@ def _walker_jacobian(z, E_star, gamma, h=1e-5):
     return A
 
 
-def design_controller(A_full, B, rng=None, *, state_scale=None, input_scale=None):
-    """Discrete LQR on the extended state z = (Q, U), input U⁺, with a cost on U⁺ - U⁻.
+def design_controller(A_full, B, rng=None, *, state_scale=None, input_scale=None,
+                      alpha_star=None, margin_scale=0.004):
+    """Discrete LQR on the extended state z = (Q, U), input U⁺, with a cost on U⁺ - U⁻ and,
+    if ``alpha_star`` is given, on the change of the touchdown margin y - sin(alpha⁺)
+    (≈ Δy - cos(alpha*) Δalpha⁺): a walker whose touchdown height does not follow its hip height
+    soon finds its swing foot below the ground at VLO.
 
     Returns K (2 × 5) such that ΔU⁺ = K Δz stabilises z⁺ = [A_full + B K; K] z.
     """
@@ -164,6 +168,12 @@ def design_controller(A_full, B, rng=None, *, state_scale=None, input_scale=None
     Qz = Qc + S.T @ Rd @ S
     Ru = R + Rd
     N = -S.T @ Rd
+    if alpha_star is not None:
+        c = math.cos(alpha_star)
+        w = 1.0 / margin_scale**2
+        Qz[1, 1] += w
+        Ru[1, 1] += w * c * c
+        N[1, 1] += -w * c
     P = solve_discrete_are(Aa, Ba, Qz, Ru, s=N)
     K = -np.linalg.solve(Ru + Ba.T @ P @ Ba, Ba.T @ P @ Aa + N.T)
     return K
@@ -193,7 +203,7 @@ def make_subject(index: int, cfg: SynthConfig, rng: np.random.Generator, tries: 
         try:
             A, B = jacobians(g.z)
             Af = _walker_jacobian(g.z, g.E, cfg.gamma)
-            K = design_controller(Af, B, rng)
+            K = design_controller(Af, B, rng, alpha_star=a)
         except (NoGaitError, np.linalg.LinAlgError, ValueError):
             continue
         M = closed_loop(Af, B, K)
@@ -407,6 +417,7 @@ def synthesize(cfg: SynthConfig | None = None, *, progress: bool = False,
         "closed_loop_radius": np.array([s.closed_loop_radius for s in subj_l]),
         "open_loop_radius": np.array([s.info["open_loop_radius"] for s in subj_l]),
         "restarts": np.array([s.info["restarts"] for s in subj_l]),
+        "redraws": np.array([s.info["redraws"] for s in subj_l]),
         "energy_noise": arr[:, 10],
         "ydot_noise": arr[:, 11],
     }
