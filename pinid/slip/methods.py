@@ -38,7 +38,9 @@ def _arr(a, name, ncol):
     try:
         a = np.asarray(a, dtype=float)
     except (TypeError, ValueError):
-        raise SlipInputError(name, f"a numeric array with {ncol} columns", type(a).__name__) from None
+        raise SlipInputError(
+            name, f"a numeric array with {ncol} columns", type(a).__name__
+        ) from None
     if a.ndim == 1 and a.shape[0] == ncol:
         a = a[None, :]
     if a.ndim != 2 or a.shape[1] != ncol:
