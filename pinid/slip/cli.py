@@ -1,0 +1,134 @@
+"""Command line of the SLIP pipeline: ``slip synth`` and ``slip identify``.
+
+``add_slip_parser(subparsers)`` registers the ``slip`` command on an argparse sub-parser set
+(used by the ``pinid`` console command); ``python -m pinid.slip.cli slip ...`` runs standalone.
+``run_demo(out_dir)`` runs a small study in a few seconds and returns a summary dict.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from .errors import SlipError
+
+
+def _cmd_synth(ns) -> int:
+    from .synth import SynthConfig, synthesize
+
+    cfg = SynthConfig(subjects=ns.subjects, steps=ns.steps, seed=ns.seed)
+    t = time.perf_counter()
+    data = synthesize(cfg, progress=not ns.quiet, workers=ns.workers)
+    path = data.save(ns.output)
+    if not ns.quiet:
+        print(f"wrote {path}: {data.n_subjects} subjects, {data.z_minus.shape[0]} step pairs "
+              f"({int(data.test.sum())} held out) in {time.perf_counter() - t:.1f} s")
+    return 0
+
+
+def _cmd_identify(ns) -> int:
+    from .pipeline import run_study
+    from .report import write_report
+    from .synth import SynthData
+
+    data = SynthData.load(ns.data)
+    t = time.perf_counter()
+    study = run_study(data, workers=ns.workers, progress=not ns.quiet,
+                      n_bootstrap=ns.bootstrap)
+    paths = write_report(study, ns.output)
+    if not ns.quiet:
+        print(_summary_text(study, time.perf_counter() - t, paths["report"]))
+    return 0
+
+
+def _summary_text(study, seconds, report_path) -> str:
+    import numpy as np
+
+    lines = [f"identified {len(study.results)} subjects in {seconds:.1f} s; report {report_path}"]
+    for m in ("linear", "optimized", "sindy"):
+        errs = [k[m] for k in study.k_errors if k[m] is not None]
+        ill = sum(1 for r in study.results if r.status.get(m, "ok") != "ok")
+        falls = sum(v for v in study.stats["falls"][m] if v is not None)
+        if errs:
+            lines.append(f"  {m:9s}: K rel. error max {max(errs):.4f}, median "
+                         f"{float(np.median(errs)):.4f}; falls {falls}; ill-posed {ill}")
+        else:
+            lines.append(f"  {m:9s}: no K (ill-posed {ill})")
+    return "\n".join(lines)
+
+
+def _guard(func):
+    def run(ns) -> int:
+        try:
+            return func(ns)
+        except SlipError as e:
+            print(f"pinid slip: error: {e}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt:
+            print("pinid slip: interrupted", file=sys.stderr)
+            return 130
+
+    return run
+
+
+def add_slip_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``slip`` (with ``synth`` and ``identify``) on ``subparsers``."""
+    p = subparsers.add_parser("slip", help="SLIP step-to-step controller identification",
+                              description="SLIP step-to-step identification (linear, optimised, "
+                              "SINDY) on synthetic walkers with a known controller.")
+    sub = p.add_subparsers(dest="slip_command", metavar="{synth,identify}")
+    sub.required = True
+    s = sub.add_parser("synth", help="synthesise subjects with a known step-to-step controller")
+    s.add_argument("--subjects", type=int, default=12)
+    s.add_argument("--steps", type=int, default=600)
+    s.add_argument("--seed", type=int, default=1)
+    s.add_argument("-o", "--output", type=Path, default=Path("slip.npz"))
+    s.add_argument("--workers", type=int, default=None, help="processes (default: all CPUs)")
+    s.add_argument("-q", "--quiet", action="store_true")
+    s.set_defaults(func=_guard(_cmd_synth))
+    i = sub.add_parser("identify", help="identify J, K with three methods and evaluate them")
+    i.add_argument("data", type=Path, help=".npz written by `slip synth`")
+    i.add_argument("-o", "--output", type=Path, default=Path("slip_report"))
+    i.add_argument("--bootstrap", type=int, default=1000, help="bootstrap resamples")
+    i.add_argument("--workers", type=int, default=None, help="processes (default: all CPUs)")
+    i.add_argument("-q", "--quiet", action="store_true")
+    i.set_defaults(func=_guard(_cmd_identify))
+    return p
+
+
+def run_demo(out_dir: Path) -> dict:
+    """A small study (3 subjects × 120 steps): synthesise, identify, report into ``out_dir``."""
+    from .pipeline import run_study
+    from .report import write_report
+    from .synth import SynthConfig, synthesize
+
+    out_dir = Path(out_dir)
+    t = time.perf_counter()
+    data = synthesize(SynthConfig(subjects=3, steps=120, seed=7))
+    data.save(out_dir / "slip_demo.npz")
+    study = run_study(data, n_bootstrap=200)
+    paths = write_report(study, out_dir / "slip_report")
+    return {
+        "subjects": data.n_subjects,
+        "steps": int(data.z_minus.shape[0]),
+        "K_rel_error": {m: [k[m] for k in study.k_errors] for m in ("linear", "optimized",
+                                                                   "sindy")},
+        "falls": study.stats["falls"],
+        "report": str(paths["report"]),
+        "seconds": round(time.perf_counter() - t, 2),
+    }
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m pinid.slip.cli")
+    sub = parser.add_subparsers(dest="command", metavar="{slip}")
+    sub.required = True
+    add_slip_parser(sub)
+    ns = parser.parse_args(argv)
+    return ns.func(ns)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
