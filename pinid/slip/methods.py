@@ -267,6 +267,18 @@ def make_library(n_vars: int):
     return lib
 
 
+def single_thread_blas():
+    """Context limiting BLAS to one thread: the small least-squares problems here are much
+    slower with a multi-threaded OpenBLAS on a busy machine than single-threaded."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover
+        import contextlib
+
+        return contextlib.nullcontext()
+    return threadpool_limits(1, user_api="blas")
+
+
 def _theta(lib, X):
     return np.asarray(lib.transform(X), dtype=float)
 
@@ -379,6 +391,10 @@ class SindyStepController(_StepModel):
 
     def sweep(self, X, U, X_next=None, U_next=None):
         """Threshold sweep on this subject; returns dict with grid, errors and knees."""
+        with single_thread_blas():
+            return self._sweep(X, U, X_next, U_next)
+
+    def _sweep(self, X, U, X_next=None, U_next=None):
         Zm, Zp = as_pairs(X, U, X_next, U_next)
         _check_regressors(Zm - np.vstack([Zm, Zp]).mean(0), "sindy", 1e12)
         D, Dp, TK, TJ = self._prepare(Zm, Zp)
@@ -402,13 +418,17 @@ class SindyStepController(_StepModel):
         }
 
     def fit(self, X, U, X_next=None, U_next=None):
+        with single_thread_blas():
+            return self._fit(X, U, X_next, U_next)
+
+    def _fit(self, X, U, X_next=None, U_next=None):
         Zm, Zp = as_pairs(X, U, X_next, U_next)
         try:
             _check_regressors(Zm - np.vstack([Zm, Zp]).mean(0), "sindy", 1e12)
         except IllPosedError as e:
             raise IllPosedError("sindy", e.reason) from None
         if self.thresholds_K is None or self.thresholds_J is None:
-            sw = self.sweep(Zm[:, :3], Zm[:, 3:], Zp[:, :3], Zp[:, 3:])
+            sw = self._sweep(Zm[:, :3], Zm[:, 3:], Zp[:, :3], Zp[:, 3:])
             self.sweep_ = sw
         tK = np.asarray(self.thresholds_K if self.thresholds_K is not None else sw["knee_K"], float)
         tJ = np.asarray(self.thresholds_J if self.thresholds_J is not None else sw["knee_J"], float)
