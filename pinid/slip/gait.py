@@ -222,6 +222,7 @@ def periodic_gait_near(
     conserved, so for given k, alpha the gaits form a one-parameter family); it is parametrised
     by (y, k, alpha), the fixed point's xdot, ydot being solved by Newton for each, and the
     distance is minimised by bounded least squares (the paper used fmincon on the whole state).
+    ``bounds``: three (lo, hi) pairs for y, k, alpha.
     """
     from scipy.optimize import least_squares
 
@@ -235,8 +236,13 @@ def periodic_gait_near(
             (0.5 * zt[3], 1.5 * zt[3]),
             (max(0.3, zt[4] - 0.3), min(1.55, zt[4] + 0.3)),
         ]
-    lo = np.array([b[0] for b in bounds])
-    hi = np.array([b[1] for b in bounds])
+    try:
+        lo = np.array([float(b[0]) for b in bounds])
+        hi = np.array([float(b[1]) for b in bounds])
+    except (TypeError, ValueError, IndexError):
+        raise SlipInputError("bounds", "3 (lo, hi) pairs for y, k, alpha", bounds) from None
+    if lo.shape != (3,) or not np.all(lo < hi):
+        raise SlipInputError("bounds", "3 (lo, hi) pairs with lo < hi", bounds)
     g0 = zt if guess is None else np.asarray(guess, float)
     last = {"Q": np.array([g0[0], g0[1], 0.0])}
     cache: dict = {}

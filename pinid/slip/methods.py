@@ -240,8 +240,12 @@ class OptimizedStepController(_StepModel):
             wJ = np.maximum(wJ, tiny)
             wK = np.maximum(wK, tiny)
         self.ci_width_J_, self.ci_width_K_ = wJ, wK
+        # as in the paper: hip not above the leg length, inputs within the subject's range
+        lo = np.minimum(Zm.min(axis=0), Zp.min(axis=0))
+        hi = np.maximum(Zm.max(axis=0), Zp.max(axis=0))
+        bounds = [(0.5, 0.999), (lo[3], hi[3]), (lo[4], hi[4])]
         try:
-            self.gait_ = periodic_gait_near(self.mean_)
+            self.gait_ = periodic_gait_near(self.mean_, bounds=bounds)
             self.A_, self.B_ = jacobians(self.gait_.z, h=self.fd_step)
         except NoGaitError as e:
             raise IllPosedError("optimized", f"no periodic SLIP gait near the mean: {e}") from None

@@ -53,6 +53,7 @@ FALL_REASONS = (
     "leading_liftoff",
     "vlo_in_double_support",
     "timeout",
+    "invalid_input",  # evaluation only: the controller asked for k <= 0 or alpha outside (0, pi/2)
 )
 
 
