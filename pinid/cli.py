@@ -49,6 +49,75 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
     return 0
 
 
+def _model_for(participant: Participant, out_dir: Path | None = None):
+    """Write the participant's URDF (next to the output, or in a temporary folder) and load it."""
+    import tempfile
+
+    from .model import GaitModel
+
+    folder = out_dir or Path(tempfile.mkdtemp(prefix="pinid-"))
+    return GaitModel.from_urdf(write_urdf(participant, folder / f"{participant.name}.urdf"))
+
+
+def _cmd_synth(args: argparse.Namespace) -> int:
+    from .controller import Gains
+    from .synthetic import TRUE_GAINS, make_synthetic_trial
+    from .trial import save_trial
+
+    participant = _participant_from_args(args)
+    truth = TRUE_GAINS.to_dict()
+    for name, flag in (("P1", "p1"), ("P2", "p2"), ("Kp_hip", "kp_hip"), ("Kd_hip", "kd_hip"),
+                       ("Kp_knee", "kp_knee"), ("Kd_knee", "kd_knee")):
+        if getattr(args, flag) is not None:
+            truth[name] = getattr(args, flag)
+    output = Path(args.output)
+    model = _model_for(participant)
+    made = make_synthetic_trial(model, participant, args.speed, args.duration, Gains(**truth),
+                                noise_deg=args.noise_deg, belt_std_mps=args.belt_std,
+                                seed=args.seed, backend=args.backend, progress=True)
+    save_trial(made.trial, output)
+    print(f"wrote {output} ({made.trial.duration_s:.1f} s, belt speed "
+          f"{made.trial.belt_speed_mps.mean():.2f} ± {made.trial.belt_speed_mps.std():.3f} m/s, "
+          f"{made.wall_time_s:.0f} s)")
+    return 0
+
+
+def _cmd_identify(args: argparse.Namespace) -> int:
+    from .identification import identify
+    from .trial import load_trial
+
+    trial = load_trial(args.trial)
+    output = Path(args.output)
+    result = identify(trial, backend=args.backend, starts=args.starts, seed=args.seed,
+                      workers=args.workers, progress=True)
+    result.trial_file = str(Path(args.trial).resolve())
+    result.save(output)
+    print_identification(result)
+    print(f"wrote {output}")
+    return 0
+
+
+def print_identification(result) -> None:
+    """Recovered gains beside the truth (when the trial has one), one line per gain."""
+    from .controller import GAIN_NAMES
+
+    best = result.best
+    if best is None:
+        print("no start converged: " + ", ".join(f"seed {s.seed}: {s.status}"
+                                                 for s in result.starts))
+        return
+    truth = (result.truth or {}).get("gains") or {}
+    print(f"best start: seed {best.seed}, R² {best.r2:.4f}, RMS {best.rms_deg:.2f}°, "
+          f"{best.iterations} iterations, {best.wall_time_s:.0f} s "
+          f"({len(result.similar_best)} similar best of {len(result.starts)})")
+    for name in GAIN_NAMES:
+        line = f"  {name:8s} {best.gains[name]:10.4g}"
+        if name in truth:
+            error = 100 * (best.gains[name] - truth[name]) / abs(truth[name])
+            line += f"   truth {truth[name]:10.4g}   error {error:+6.2f} %"
+        print(line)
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
 
@@ -66,6 +135,36 @@ def build_parser() -> argparse.ArgumentParser:
     urdf.add_argument("--table1", action="store_true", help="write the nine Table-1 URDFs")
     urdf.add_argument("--out-dir", metavar="DIR", help="folder for --table1")
     urdf.set_defaults(func=_cmd_urdf)
+
+    synth = commands.add_parser("synth", help="make a synthetic perturbed trial with known gains")
+    add_participant_arguments(synth)
+    synth.add_argument("--speed", type=float, default=1.2, help="mean belt speed (m/s)")
+    synth.add_argument("--duration", type=float, default=10.0, help="trial duration (s)")
+    synth.add_argument("--seed", type=int, default=1, help="random seed (belt profile, noise)")
+    synth.add_argument("--noise-deg", type=float, default=0.5, help="joint-angle noise (deg)")
+    synth.add_argument("--belt-std", type=float, default=0.1,
+                       help="belt-speed standard deviation (m/s)")
+    for flag, unit in (("p1", "-"), ("p2", "-"), ("kp-hip", "N m/rad"), ("kd-hip", "N m s/rad"),
+                       ("kp-knee", "N m/rad"), ("kd-knee", "N m s/rad")):
+        synth.add_argument(f"--{flag}", type=float, help=f"true gain ({unit})")
+    synth.add_argument("--backend", default="ipopt", help="NLP backend (default ipopt)")
+    synth.add_argument("-o", "--output", required=True, metavar="FILE", help="trial file")
+    synth.set_defaults(func=_cmd_synth)
+
+    ident = commands.add_parser("identify", help="identify controller gains from a trial")
+    ident.add_argument("trial", metavar="TRIAL", help="a pinid trial file")
+    ident.add_argument("--backend", default="ipopt", help="NLP backend (ipopt, sqp-osqp, …)")
+    ident.add_argument("--starts", type=int, default=10, help="random starts (default 10)")
+    ident.add_argument("--seed", type=int, default=1, help="seed of the first start")
+    ident.add_argument("--workers", type=int, default=1, help="parallel processes")
+    ident.add_argument("-o", "--output", required=True, metavar="FILE", help="result JSON")
+    ident.set_defaults(func=_cmd_identify)
+
+    from .replay import add_replay_parser
+    from .slip.cli import add_slip_parser
+
+    add_replay_parser(commands)
+    add_slip_parser(commands)
 
     demo = commands.add_parser("demo", help="run the whole pipeline on a synthetic participant")
     demo.add_argument("--out-dir", default="pinid-demo", metavar="DIR",

@@ -111,6 +111,13 @@ def foot_placement(P1, P2, pelvis_x_rel_m, pelvis_xdot_rel_mps, leg_length_m: fl
     return leg_length_m * instantaneous * ca.exp(omega0 * time_left_s)
 
 
+def pelvis_at_touchdown(pelvis_x_rel_m, pelvis_xdot_rel_mps, leg_length_m: float, time_left_s):
+    """Pelvis position relative to the stance foot after Δt (m), linear inverted pendulum."""
+    omega0 = math.sqrt(GRAVITY_MPS2 / leg_length_m)
+    phase = omega0 * time_left_s
+    return pelvis_x_rel_m * ca.cosh(phase) + pelvis_xdot_rel_mps / omega0 * ca.sinh(phase)
+
+
 @dataclass(frozen=True)
 class SwingController:
     """Swing-leg reference generator for one body (segment lengths, leg length, path shape)."""
@@ -134,10 +141,17 @@ class SwingController:
         # Pelvis relative to the stance foot; its velocity includes the joint motion only,
         # because the stance foot and the pelvis share the root translation.
         pelvis_x, pelvis_xdot = -stance_x, -stance_xdot
-        target_x = foot_placement(P1, P2, pelvis_x, pelvis_xdot, self.leg_length_m,
-                                  time_left_s) - pelvis_x
+        placement = foot_placement(P1, P2, pelvis_x, pelvis_xdot, self.leg_length_m,
+                                   time_left_s)
+        # The placement is relative to the stance foot at touchdown, the swing path relative to
+        # the pelvis: subtract where the pelvis will be then (linear inverted pendulum), and aim
+        # at the height the pelvis will have over the stance foot then (same stance-leg reach).
+        pelvis_then = pelvis_at_touchdown(pelvis_x, pelvis_xdot, self.leg_length_m, time_left_s)
+        target_x = placement - pelvis_then
+        reach2 = stance_x**2 + stance_z**2
+        target_z = -ca.sqrt(reach2 - _smooth_min(pelvis_then**2, 0.75 * reach2, 1e-3))
         start = ankle_relative_to_pelvis(q_start, swing_side, self.thigh_m, self.shank_m)
-        x, z = self.path.evaluate(tau, start, (target_x, stance_z), self.leg_length_m)
+        x, z = self.path.evaluate(tau, start, (target_x, target_z), self.leg_length_m)
         return swing_leg_ik(x, z, q[_index("trunk")], self.thigh_m, self.shank_m)
 
 

@@ -1,25 +1,76 @@
-"""``pinid demo``: what the project can do, end to end, on a synthetic participant."""
+"""``pinid demo``: the whole pipeline, end to end, on a synthetic participant."""
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 from .anthropometry import table1_participant
+from .conventions import GRAVITY_MPS2
 from .urdf import write_urdf
 
+DEMO_SPEED_MPS = 1.2
+DEMO_DURATION_S = 6.0
+DEMO_STARTS = 2
 
-def run_demo(out_dir: Path) -> dict:
-    """Run the demo into ``out_dir`` and print what it does; returns a summary dict."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    participant = table1_participant("F1")
+
+def _segment_table(participant) -> None:
     print(f"Participant {participant.name}: {participant.height_m:.2f} m, "
           f"{participant.mass_kg:.1f} kg, leg length {participant.leg_length_m:.3f} m")
-    print(f"{'segment':8s} {'mass kg':>8s} {'length m':>9s} {'COM x,z m':>16s} "
+    print(f"  {'segment':8s} {'mass kg':>8s} {'length m':>9s} {'COM x,z m':>16s} "
           f"{'I_pitch kg m2':>14s}")
     for segment in participant.segments().values():
         com = f"{segment.com_m[0]:+.3f},{segment.com_m[1]:+.3f}"
-        print(f"{segment.name:8s} {segment.mass_kg:8.3f} {segment.length_m:9.3f} {com:>16s} "
+        print(f"  {segment.name:8s} {segment.mass_kg:8.3f} {segment.length_m:9.3f} {com:>16s} "
               f"{segment.pitch_inertia_kgm2:14.4f}")
+
+
+def run_demo(out_dir: Path) -> dict:
+    """Run the demo into ``out_dir`` and print what it does; returns the written paths."""
+    from .cli import print_identification
+    from .identification import identify
+    from .model import GaitModel
+    from .periodic import periodic_gait
+    from .replay import run_demo_replay
+    from .slip.cli import run_demo as run_slip_demo
+    from .synthetic import TRUE_GAINS, make_synthetic_trial
+    from .trial import save_trial
+
+    start = time.perf_counter()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    participant = table1_participant("F1")
+    _segment_table(participant)
     urdf_path = write_urdf(participant, out_dir / f"{participant.name}.urdf")
-    print(f"URDF: {urdf_path}")
-    return {"urdf": str(urdf_path)}
+    model = GaitModel.from_urdf(urdf_path)
+    print(f"URDF: {urdf_path} (dynamics built through the Pinocchio–CasADi bridge)")
+
+    print(f"\n1. Periodic gait at {DEMO_SPEED_MPS} m/s by predictive simulation")
+    gait = periodic_gait(model, DEMO_SPEED_MPS, progress=True)
+    weight = model.mass_kg * GRAVITY_MPS2
+    print(f"   step length {gait.step_length_m:.3f} m, cadence {gait.cadence_steps_per_min:.0f} "
+          f"steps/min, peak vertical GRF {gait.peak_vertical_grf_bw(weight):.2f} body weights")
+
+    print(f"\n2. Synthetic perturbed trial, {DEMO_DURATION_S:.0f} s, true gains "
+          + ", ".join(f"{k}={v:g}" for k, v in TRUE_GAINS.to_dict().items()))
+    made = make_synthetic_trial(model, participant, DEMO_SPEED_MPS, DEMO_DURATION_S,
+                                periodic=gait, progress=True)
+    trial_path = save_trial(made.trial, out_dir / "trial.json")
+    print(f"   trial: {trial_path}")
+
+    print(f"\n3. Identification, {DEMO_STARTS} random starts (IPOPT)")
+    result = identify(made.trial, starts=DEMO_STARTS, seed=1, model=model, progress=True)
+    result.trial_file = str(trial_path.resolve())
+    result_path = result.save(out_dir / "result.json")
+    print_identification(result)
+    print(f"   result: {result_path}")
+
+    print("\n4. Replay")
+    html = run_demo_replay(result_path, out_dir / "replay.html")
+
+    print("\n5. SLIP step-to-step identification (small version)")
+    slip = run_slip_demo(out_dir / "slip")
+    for key, value in slip.items():
+        print(f"   {key}: {value}")
+    print(f"\nDemo finished in {time.perf_counter() - start:.0f} s; files in {out_dir}")
+    return {"urdf": str(urdf_path), "trial": str(trial_path), "result": str(result_path),
+            "replay": str(html)}

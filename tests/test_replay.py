@@ -388,15 +388,10 @@ def test_speed_scales_the_animation_clock(files):
 
 
 def test_replay_parser_wires_into_the_pinid_cli(tmp_path, capsys):
-    """What main will do: add_replay_parser on pinid.cli's sub-commands, errors via cli.main."""
-    import argparse
-
+    """``pinid replay`` is a sub-command of the pinid CLI; errors reach cli.main typed."""
     from pinid import cli
-    from pinid.replay import add_replay_parser
 
     parser = cli.build_parser()
-    commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    add_replay_parser(commands)
     save_trial(synthetic_trial(duration_s=0.5), tmp_path / "walk.json")
     args = parser.parse_args(["replay", str(tmp_path / "walk.json"), "--html",
                               str(tmp_path / "walk.html"), "--speed", "0.5"])

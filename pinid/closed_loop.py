@@ -1,0 +1,162 @@
+"""The closed-loop collocation problem shared by synthetic trials and identification.
+
+Unknowns: q, v (9 × N), open-loop torques (6 × N; zero where the PD drives the swing hip and
+knee) and, when identifying, the six gains. Constraints: backward-Euler dynamics of the model
+driven by τ = τ_open + PD(reference − state) (Eq. 6), the reference coming from foot placement
+(Eq. 3) → swing path (Eq. 4) → IK (Eq. 5) of each closed-loop swing. The reference rate is the
+backward difference of the reference between nodes (consistent with backward Euler).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from backends import NLP
+
+from .collocation import Variables, backward_euler_defects
+from .controller import GAIN_BOUNDS, GAIN_NAMES, Gains, SwingController
+from .conventions import GRAVITY_MPS2
+from .model import NQ, NU, GaitModel
+from .periodic import joint_bounds
+from .phases import PhaseSchedule
+from .swing_path import SwingPath
+
+TORQUE_SCALE_NM = 100.0
+GAIN_SCALES = np.array([1.0, 1.0, 1000.0, 100.0, 1000.0, 100.0])
+OPEN_LOOP_TORQUE_BOUND_NM = 1500.0
+
+
+def _reference_function(controller: SwingController, side: str) -> ca.Function:
+    q, v, q_start = (ca.SX.sym(n, NQ) for n in ("q", "v", "q_start"))
+    tau, left, p1, p2 = (ca.SX.sym(n) for n in ("tau", "time_left", "P1", "P2"))
+    hip, knee = controller.reference(q, v, q_start, side, tau, left, p1, p2)
+    return ca.Function(f"swing_reference_{side}", [q, v, q_start, tau, left, p1, p2],
+                       [ca.vertcat(hip, knee)])
+
+
+@dataclass
+class ClosedLoopProblem:
+    """A built closed-loop NLP and what is needed to read its solution."""
+
+    nlp: NLP
+    variables: Variables
+    torque: ca.Function  # x_raw → total joint torques (6 × N, N m)
+    reference: ca.Function  # x_raw → swing references (4 × N: r hip, r knee, l hip, l knee)
+    free_gains: bool
+
+    def unpack(self, x_raw) -> dict[str, np.ndarray]:
+        values = self.variables.unpack(x_raw)
+        values["tau_total"] = np.array(self.torque(x_raw))
+        values["reference"] = np.array(self.reference(x_raw))
+        if self.free_gains:
+            values["gains"] = values["gains"].ravel()
+        return values
+
+
+def build_closed_loop_problem(
+    model: GaitModel,
+    time_s: np.ndarray,
+    belt_speed_mps: np.ndarray,
+    schedule: PhaseSchedule,
+    swing_path: SwingPath,
+    objective: Callable[[dict], ca.MX],
+    q_guess: np.ndarray,
+    v_guess: np.ndarray,
+    tau_guess: np.ndarray | None = None,
+    gains: Gains | None = None,
+    gain_guess: Gains | None = None,
+    gain_bounds: dict[str, tuple[float, float]] | None = None,
+    torque_bound_nm: float = OPEN_LOOP_TORQUE_BOUND_NM,
+    stagewise: bool = False,
+    contact_margin_bw: float | None = None,
+    contact_threshold_bw: float = 0.05,
+) -> ClosedLoopProblem:
+    """Build the closed-loop NLP; ``gains=None`` makes the gains unknowns (identification).
+
+    ``objective(blocks)`` receives the physical blocks ``q``, ``v``, ``tau_open`` (6 × N),
+    ``tau`` (total), ``gains`` and returns the scalar objective. With ``contact_margin_bw``
+    each leg's vertical load is kept ``margin`` body weights above ``contact_threshold_bw`` at
+    the schedule's contact nodes and as far below it elsewhere, so that events detected from the
+    solution's contact forces reproduce the schedule exactly.
+    """
+    nodes = len(time_s)
+    h = float(time_s[1] - time_s[0])
+    lengths = model.segment_lengths_m
+    controller = SwingController(lengths["thigh"], lengths["shank"], model.leg_length_m,
+                                 swing_path)
+    q_low, q_high = joint_bounds(model)
+    active = schedule.torque_active()
+    torque_limit = np.where(active, torque_bound_nm, 0.0)
+    tau_guess = np.zeros((NU, nodes)) if tau_guess is None else np.where(active, tau_guess, 0.0)
+
+    variables = Variables(nodes, stagewise=stagewise, symbol=ca.MX)
+    variables.add("q", NQ, nodes, q_low[:, None], q_high[:, None], q_guess)
+    variables.add("v", NQ, nodes, -20.0, 20.0, v_guess)
+    variables.add("tau_open", NU, nodes, -torque_limit, torque_limit, tau_guess, TORQUE_SCALE_NM)
+    free = gains is None
+    if free:
+        bounds = {**GAIN_BOUNDS, **(gain_bounds or {})}
+        start = (gain_guess or Gains()).to_array()
+        variables.add("gains", NU, 1, np.array([bounds[n][0] for n in GAIN_NAMES])[:, None],
+                      np.array([bounds[n][1] for n in GAIN_NAMES])[:, None], start[:, None],
+                      GAIN_SCALES[:, None])
+    x, blocks, lbx, ubx, x0 = variables.build()
+    q, v, tau_open = blocks["q"], blocks["v"], blocks["tau_open"]
+    gain_vector = blocks["gains"] if free else ca.DM(gains.to_array())
+    p1, p2, kp_hip, kd_hip, kp_knee, kd_knee = (gain_vector[i] for i in range(6))
+
+    pd_rows, references = [], []
+    for side, rows in (("r", (0, 1)), ("l", (3, 4))):
+        hip_index, knee_index = 3 + rows[0], 3 + rows[1]
+        swinging = schedule.swinging[side]
+        mask = ca.DM(swinging.astype(float)).T
+        start = schedule.start[side]
+        progress, left = schedule.progress[side], schedule.time_left_s[side]
+        previous = np.maximum(np.arange(nodes) - 1, 0)
+        # Swing duration T of each node's swing, and τ one node earlier (h / T before).
+        duration = np.zeros(nodes)
+        for swing in schedule.swings:
+            if swing.side == side:
+                duration[swing.start + 1:swing.end + 1] = (swing.end - swing.start) * h
+        step = np.where(swinging, h / np.where(duration > 0, duration, 1.0), 0.0)
+        reference = _reference_function(controller, side).map(nodes, "serial")
+        q_start = q[:, start.tolist()]
+        now = reference(q, v, q_start, ca.DM(progress).T, ca.DM(left).T, p1, p2)
+        before = reference(q[:, previous.tolist()], v[:, previous.tolist()], q_start,
+                           ca.DM(progress - step).T, ca.DM(left + h * swinging).T, p1, p2)
+        rate = (now - before) / h
+        hip_pd = kp_hip * (now[0, :] - q[hip_index, :]) + kd_hip * (rate[0, :] - v[hip_index, :])
+        knee_pd = kp_knee * (now[1, :] - q[knee_index, :]) + kd_knee * (
+            rate[1, :] - v[knee_index, :])
+        pd_rows.append((rows, hip_pd * mask, knee_pd * mask))
+        references.append(now * ca.repmat(mask, 2, 1))
+    zero = ca.MX.zeros(1, nodes)
+    pd = [zero] * NU
+    for (hip_row, knee_row), hip_pd, knee_pd in pd_rows:
+        pd[hip_row], pd[knee_row] = hip_pd, knee_pd
+    tau = tau_open + ca.vertcat(*pd)
+    belt = ca.DM(np.asarray(belt_speed_mps, float)).T
+    defects = backward_euler_defects(model, q, v, tau, belt, h)
+    blocks = {**blocks, "tau": tau, "gains": gain_vector}
+    f = objective(blocks)
+    g, lbg, ubg = [defects], [np.zeros(defects.shape[0])], [np.zeros(defects.shape[0])]
+    if contact_margin_bw is not None:
+        weight = model.mass_kg * GRAVITY_MPS2
+        forces = model.contact_forces.map(nodes, "serial")(q, v, belt)  # 2 × 4N, node-major
+        vertical = ca.reshape(forces[1, :], 4, nodes) / weight
+        for side, (heel, toe) in (("r", (0, 1)), ("l", (2, 3))):
+            load = (vertical[heel, :] + vertical[toe, :]).T
+            on = schedule.contact[side]
+            g.append(load)
+            lbg.append(np.where(on, contact_threshold_bw + contact_margin_bw, -np.inf))
+            ubg.append(np.where(on, np.inf, contact_threshold_bw - contact_margin_bw))
+    g_all = ca.vertcat(*g)
+    nlp = NLP(x=x, f=f, g=g_all, lbx=lbx, ubx=ubx, x0=x0, lbg=np.concatenate(lbg),
+              ubg=np.concatenate(ubg), name="closed_loop")
+    reference_rows = ca.vertcat(*references)
+    return ClosedLoopProblem(nlp, variables, ca.Function("torque", [x], [tau]),
+                             ca.Function("reference", [x], [reference_rows]), free)

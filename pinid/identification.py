@@ -1,0 +1,279 @@
+"""Indirect identification of the foot-placement controller (gait paper 2.4, S3–S4).
+
+Find the gains P = [P1, P2, Kp_hip, Kd_hip, Kp_knee, Kd_knee] and the open-loop torques that make
+the closed-loop model reproduce a trial's six leg joint angles: backward-Euler collocation
+(:mod:`pinid.closed_loop`) with objective 0.99 · mean squared angle error (deg²) + 0.01 · 1e-4 ·
+mean squared open-loop torque (N² m²), solved from K random starts on any NLP backend.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from backends import Backend, get_backend
+
+from .closed_loop import build_closed_loop_problem
+from .controller import GAIN_BOUNDS, GAIN_NAMES, Gains
+from .conventions import LEG_JOINTS
+from .errors import InputError
+from .model import GaitModel
+from .phases import phase_schedule
+from .swing_path import SwingPath, fit_swing_path
+from .trial import Trial
+from .urdf import write_text_atomic
+
+RESULT_FORMAT = "pinid-identification-result"
+TRACKING_WEIGHT = 0.99
+TORQUE_WEIGHT = 0.01 * 1e-4
+SIMILAR_BEST_TOLERANCE = 0.05
+LEG_ROWS = list(range(3, 9))
+
+
+@dataclass
+class StartResult:
+    """One start of the multi-start identification."""
+
+    seed: int
+    status: str
+    objective: float
+    gains: dict[str, float]
+    initial_gains: dict[str, float]
+    rms_deg: float
+    r2: float
+    iterations: int
+    wall_time_s: float
+    message: str
+    r2_per_joint: dict[str, float] = field(default_factory=dict)
+    q: np.ndarray | None = None
+    grf: np.ndarray | None = None
+
+    @property
+    def converged(self) -> bool:
+        return self.status == "converged"
+
+    def summary(self) -> dict[str, Any]:
+        data = asdict(self)
+        data.pop("q")
+        data.pop("grf")
+        return data
+
+
+def fit_metrics(identified: np.ndarray, measured: np.ndarray) -> tuple[float, float, dict]:
+    """(R² of the six leg angles stacked, RMS error in degrees, R² per joint); angles n × 6."""
+    error = identified - measured
+    centred = measured - measured.mean(axis=0)
+    r2 = 1.0 - float(np.sum(error**2) / np.sum(centred**2))
+    per_joint = {name: 1.0 - float(np.sum(error[:, j] ** 2) / np.sum(centred[:, j] ** 2))
+                 for j, name in enumerate(LEG_JOINTS)}
+    return r2, float(np.degrees(np.sqrt(np.mean(error**2)))), per_joint
+
+
+def trial_swing_path(trial: Trial, model: GaitModel) -> SwingPath:
+    """Swing path fitted (S2) to the trial's own measured swings."""
+    from .synthetic import swing_paths
+
+    lengths = model.segment_lengths_m
+    return fit_swing_path(swing_paths(trial, lengths["thigh"], lengths["shank"]),
+                          model.leg_length_m).path
+
+
+def _velocity_guess(trial: Trial) -> np.ndarray:
+    return np.gradient(trial.q, trial.time_s, axis=0).T
+
+
+def _check_trial(trial: Trial) -> None:
+    steps = np.diff(trial.time_s)
+    if not np.allclose(steps, steps[0], rtol=1e-6, atol=1e-9):
+        raise InputError("time_s", "is not uniformly sampled", "a uniform grid (resample first)")
+
+
+def solve_start(trial: Trial, model: GaitModel, backend: Backend, swing_path: SwingPath,
+                seed: int, gain_bounds: dict | None = None,
+                initial_gains: Gains | None = None, state_perturbation_deg: float = 1.0,
+                tracked: tuple[int, ...] = tuple(LEG_ROWS)) -> StartResult:
+    """One identification solve from a seeded random start; never raises on solver failure."""
+    _check_trial(trial)
+    rng = np.random.default_rng(seed)
+    bounds = {**GAIN_BOUNDS, **(gain_bounds or {})}
+    if initial_gains is None:
+        initial_gains = Gains(**{n: float(rng.uniform(*bounds[n])) for n in GAIN_NAMES})
+    q_guess = trial.q.T.copy()
+    q_guess[2:] += rng.normal(0.0, np.radians(state_perturbation_deg), q_guess[2:].shape)
+    rows = list(tracked)
+    measured = ca.DM(trial.q.T[rows])
+    nodes = len(trial.time_s)
+
+    def objective(blocks):
+        error = (blocks["q"][rows, :] - measured) * (180.0 / np.pi)
+        return (TRACKING_WEIGHT * ca.sumsqr(error) / (len(rows) * nodes)
+                + TORQUE_WEIGHT * ca.sumsqr(blocks["tau_open"]) / (6 * nodes))
+
+    schedule = phase_schedule(trial.time_s, trial.events)
+    start = time.perf_counter()
+    try:
+        problem = build_closed_loop_problem(
+            model, trial.time_s, trial.belt_speed_mps, schedule, swing_path, objective,
+            q_guess, _velocity_guess(trial), gains=None, gain_guess=initial_gains,
+            gain_bounds=bounds)
+        result = backend.solve(problem.nlp)
+    except Exception as error:  # noqa: BLE001 - a failed start is recorded, never fatal
+        return StartResult(seed, "failed", float("nan"), {}, initial_gains.to_dict(),
+                           float("nan"), float("nan"), 0, time.perf_counter() - start,
+                           f"{type(error).__name__}: {error}")
+    values = problem.unpack(result.x)
+    q = values["q"]
+    r2, rms, per_joint = fit_metrics(q[LEG_ROWS].T, trial.q[:, LEG_ROWS])
+    grf = np.column_stack([np.array(model.contact_forces(q[:, k], values["v"][:, k],
+                                                         trial.belt_speed_mps[k])).ravel(
+        order="F") for k in range(nodes)])
+    gains = Gains.from_array(values["gains"]).to_dict()
+    return StartResult(seed, result.status.value, float(result.objective), gains,
+                       initial_gains.to_dict(), rms, r2, result.iterations, result.wall_time_s,
+                       result.message, per_joint, q.T, grf.T)
+
+
+@dataclass
+class IdentificationResult:
+    """Multi-start identification result (see :meth:`to_dict` for the file layout)."""
+
+    backend: str
+    trial_name: str
+    starts: list[StartResult]
+    truth: dict[str, Any]
+    swing_path: SwingPath
+    time_s: np.ndarray
+    trial_file: str | None = None
+    urdf: str | None = None
+
+    @property
+    def best(self) -> StartResult | None:
+        """Lowest tracking RMS among converged starts (None if no start converged)."""
+        converged = [s for s in self.starts if s.converged]
+        return min(converged, key=lambda s: s.rms_deg) if converged else None
+
+    @property
+    def similar_best(self) -> list[StartResult]:
+        best = self.best
+        if best is None:
+            return []
+        return [s for s in self.starts if s.converged
+                and s.rms_deg <= best.rms_deg * (1 + SIMILAR_BEST_TOLERANCE)]
+
+    def gain_std_percent(self) -> dict[str, float | None]:
+        similar = self.similar_best
+        if len(similar) < 2:
+            return {n: None for n in GAIN_NAMES}
+        values = np.array([[s.gains[n] for n in GAIN_NAMES] for s in similar])
+        return {n: float(100 * np.std(values[:, i], ddof=1) / abs(np.mean(values[:, i])))
+                for i, n in enumerate(GAIN_NAMES)}
+
+    def to_dict(self) -> dict[str, Any]:
+        best = self.best
+        best_dict = None
+        if best is not None:
+            best_dict = best.summary() | {
+                "trajectory": {"time_s": self.time_s.tolist(), "q": best.q.tolist()},
+                "grf": {"time_s": self.time_s.tolist(), "forces": best.grf.tolist()},
+            }
+        return {
+            "format": RESULT_FORMAT,
+            "version": 1,
+            "backend": self.backend,
+            "trial": self.trial_name,
+            "trial_file": self.trial_file,
+            "urdf": self.urdf,
+            "swing_path": self.swing_path.to_dict(),
+            "best": best_dict,
+            "starts": [s.summary() for s in self.starts],
+            "similar_best": {"count": len(self.similar_best),
+                             "gain_std_percent": self.gain_std_percent()},
+            "truth": _plain(self.truth.get("gains")) and {
+                "gains": self.truth.get("gains"), "noise_deg": self.truth.get("noise_deg"),
+                "seed": self.truth.get("seed")},
+        }
+
+    def save(self, path: str | os.PathLike) -> Path:
+        return write_text_atomic(path, json.dumps(self.to_dict(), indent=1))
+
+
+def _plain(value):
+    return value is not None
+
+
+def _worker(args):
+    trial, urdf_path, backend, swing_path, seed, gain_bounds = args
+    model = GaitModel.from_urdf(urdf_path)
+    return solve_start(trial, model, backend, swing_path, seed, gain_bounds)
+
+
+def identify(
+    trial: Trial,
+    backend: str | Backend = "ipopt",
+    starts: int = 10,
+    seed: int = 0,
+    workers: int = 1,
+    model: GaitModel | None = None,
+    urdf_path: str | os.PathLike | None = None,
+    swing_path: SwingPath | None = None,
+    gain_bounds: dict[str, tuple[float, float]] | None = None,
+    progress: bool = False,
+) -> IdentificationResult:
+    """Identify the controller gains of ``trial`` from ``starts`` seeded random starts.
+
+    Starts use seeds ``seed, seed + 1, …``; with ``workers > 1`` they run in parallel local
+    processes. ``swing_path`` defaults to the S2 fit of the trial's own swings.
+    """
+    if not 1 <= starts <= 1000:
+        raise InputError("starts", f"{starts} is out of range", "1 to 1000")
+    if not 1 <= workers <= 64:
+        raise InputError("workers", f"{workers} is out of range", "1 to 64")
+    solver = get_backend(backend) if isinstance(backend, str) else backend
+    if model is None:
+        if urdf_path is None:
+            from .urdf import write_urdf
+
+            folder = Path(os.environ.get("TMPDIR", "/tmp"))
+            name = f"pinid_{trial.participant.name}.urdf"
+            urdf_path = write_urdf(trial.participant, folder / name)
+        model = GaitModel.from_urdf(urdf_path)
+    path = swing_path or trial_swing_path(trial, model)
+    seeds = [seed + i for i in range(starts)]
+    results: list[StartResult] = []
+    bar = _progress(starts, progress)
+    if workers == 1:
+        for s in seeds:
+            results.append(solve_start(trial, model, solver, path, s, gain_bounds))
+            bar(results[-1])
+    else:
+        jobs = [(trial, str(model.urdf_path), solver, path, s, gain_bounds) for s in seeds]
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            for result in pool.map(_worker, jobs):
+                results.append(result)
+                bar(result)
+    return IdentificationResult(solver.name, trial.name, results, dict(trial.truth), path,
+                                trial.time_s, urdf=str(model.urdf_path))
+
+
+def _progress(total: int, enabled: bool):
+    if not enabled:
+        return lambda result: None
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, desc="identification starts", unit="start")
+
+    def update(result: StartResult) -> None:
+        bar.set_postfix_str(f"seed {result.seed}: {result.status}, RMS {result.rms_deg:.2f}°")
+        bar.update()
+        if bar.n == total:
+            bar.close()
+
+    return update
