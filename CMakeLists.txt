@@ -43,6 +43,22 @@ pybind11_add_module(_bridge MODULE
   src/bridge/kinematics.cpp
   src/bridge/energy.cpp)
 target_link_libraries(_bridge PRIVATE pinocchio::pinocchio casadi::casadi)
+
+# Each TU needs up to ~3 GB of RAM: run at most one compile per core and per 3 GB available
+# (Ninja's default of cores + 2 would oversubscribe both). PINID_COMPILE_JOBS overrides.
+cmake_host_system_information(RESULT _pinid_cores QUERY NUMBER_OF_LOGICAL_CORES)
+cmake_host_system_information(RESULT _pinid_mem_mb QUERY AVAILABLE_PHYSICAL_MEMORY)
+math(EXPR _pinid_jobs "${_pinid_mem_mb} / 3000")
+if(_pinid_jobs GREATER _pinid_cores)
+  set(_pinid_jobs ${_pinid_cores})
+endif()
+if(_pinid_jobs LESS 1)
+  set(_pinid_jobs 1)
+endif()
+set(PINID_COMPILE_JOBS ${_pinid_jobs} CACHE STRING "parallel compiles of the bridge TUs")
+message(STATUS "pinid: at most ${PINID_COMPILE_JOBS} parallel bridge compiles")
+set_property(GLOBAL APPEND PROPERTY JOB_POOLS pinid_compile=${PINID_COMPILE_JOBS})
+set_property(TARGET _bridge PROPERTY JOB_POOL_COMPILE pinid_compile)
 target_compile_options(_bridge PRIVATE -O1)
 # The libraries are the ones Python's casadi and pinocchio load (pinid.bridge imports both first);
 # the relative rpath also finds them when the extension is loaded on its own.
