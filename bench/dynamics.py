@@ -3,7 +3,8 @@
 Usage: python bench/dynamics.py [URDF] [--nodes 501] [--no-codegen]
 
 Without URDF the 9-DoF planar biped of tests/test_bridge.py is used. Every number is measured in
-this run on the same model and states; ratios are relative to numeric ``pin.rnea`` per node.
+this run on the same model and states; ratios are relative to numeric ``pin.rnea`` per node
+(called from Python, so it includes the binding overhead). CasADi inputs are converted to DM once.
 """
 
 from __future__ import annotations
@@ -81,7 +82,9 @@ def main(argv: list[str] | None = None) -> None:
     q = rng.uniform(-1.0, 1.0, (n, model.nq))
     v = rng.normal(0.0, 1.0, (n, model.nv))
     a = rng.normal(0.0, 1.0, (n, model.nv))
-    qT, vT, aT = (np.ascontiguousarray(x.T) for x in (q, v, a))
+    # CasADi inputs converted to DM once, so that the timings are of evaluation, not conversion
+    qT, vT, aT = (ca.DM(x.T) for x in (q, v, a))
+    q0, v0, a0 = (ca.DM(x[0]) for x in (q, v, a))
 
     rnea = fns.rnea
     rnea_map = rnea.map(n)
@@ -94,7 +97,7 @@ def main(argv: list[str] | None = None) -> None:
             pin.rnea(model, data, q[i], v[i], a[i])
 
     t_pin = _per_call(numeric, 3) / n
-    t_single = _per_call(lambda: rnea(q[0], v[0], a[0]), 2000)
+    t_single = _per_call(lambda: rnea(q0, v0, a0), 2000)
     t_map = _per_call(lambda: rnea_map(qT, vT, aT), 20) / n
     # agreement of the mapped call with numeric pinocchio
     tau = np.asarray(rnea_map(qT, vT, aT)).T
@@ -114,7 +117,7 @@ def main(argv: list[str] | None = None) -> None:
             if compiled is not None:
                 compiled_single = _compile(rnea, Path(tmp))
                 t_c_map = _per_call(lambda: compiled(qT, vT, aT), 50) / n
-                t_c_single = _per_call(lambda: compiled_single(q[0], v[0], a[0]), 2000)
+                t_c_single = _per_call(lambda: compiled_single(q0, v0, a0), 2000)
                 tau_c = np.asarray(compiled(qT, vT, aT)).T
                 err = max(err, float(np.max(np.abs(tau_c - ref)) / (1.0 + np.max(np.abs(ref)))))
                 rows.append(("generated C -O2, single call", t_c_single))
