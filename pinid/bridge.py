@@ -80,7 +80,7 @@ class UnknownFrameError(BridgeError, KeyError):
 
     def __init__(self, frame: str, available: Sequence[str]):
         self.frame = frame
-        self.available = tuple(available)
+        self.available = tuple(dict.fromkeys(available))  # a link and its joint may share a name
         super().__init__(frame)
 
     def __str__(self) -> str:
