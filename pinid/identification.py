@@ -99,7 +99,9 @@ def _check_trial(trial: Trial) -> None:
 def solve_start(trial: Trial, model: GaitModel, backend: Backend, swing_path: SwingPath,
                 seed: int, gain_bounds: dict | None = None,
                 initial_gains: Gains | None = None, state_perturbation_deg: float = 1.0,
-                tracked: tuple[int, ...] = tuple(LEG_ROWS)) -> StartResult:
+                tracked: tuple[int, ...] = tuple(LEG_ROWS),
+                torque_rate_weight: float = 0.0,
+                torque_weight: float = TORQUE_WEIGHT) -> StartResult:
     """One identification solve from a seeded random start; never raises on solver failure."""
     _check_trial(trial)
     rng = np.random.default_rng(seed)
@@ -114,8 +116,11 @@ def solve_start(trial: Trial, model: GaitModel, backend: Backend, swing_path: Sw
 
     def objective(blocks):
         error = (blocks["q"][rows, :] - measured) * (180.0 / np.pi)
+        tau = blocks["tau_open"]
+        rate = (tau[:, 2:] - tau[:, 1:-1]) * (trial.sample_rate_hz / 1000.0)  # kN m/s
         return (TRACKING_WEIGHT * ca.sumsqr(error) / (len(rows) * nodes)
-                + TORQUE_WEIGHT * ca.sumsqr(blocks["tau_open"]) / (6 * nodes))
+                + torque_weight * ca.sumsqr(tau) / (6 * nodes)
+                + torque_rate_weight * ca.sumsqr(rate) / (6 * nodes))
 
     schedule = phase_schedule(trial.time_s, trial.events)
     start = time.perf_counter()

@@ -1,0 +1,75 @@
+"""Identification cost: one 10-s, 50 Hz solve, and time per iteration against node count.
+
+    python bench/identify.py [--trial TRIAL.json] [--iterations 25]
+
+Without ``--trial`` it first makes a synthetic 10-s trial (1.80 m, 75 kg, 1.2 m/s). The
+scaling runs resample that trial to 101, 251, 501 and 1001 nodes (10, 25, 50 and 100 Hz) and
+time a fixed number of IPOPT iterations each; the slope is the least-squares fit of
+log(time per iteration) against log(nodes), all measured in this one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from backends import get_backend  # noqa: E402
+from pinid import Participant, write_urdf  # noqa: E402
+from pinid.identification import solve_start  # noqa: E402
+from pinid.model import GaitModel  # noqa: E402
+from pinid.swing_path import SwingPath  # noqa: E402
+from pinid.synthetic import make_synthetic_trial  # noqa: E402
+from pinid.trial import load_trial  # noqa: E402
+
+
+def resample(trial, nodes: int):
+    time_s = np.linspace(trial.time_s[0], trial.time_s[-1], nodes)
+    q = np.column_stack([np.interp(time_s, trial.time_s, c) for c in trial.q.T])
+    belt = np.interp(time_s, trial.time_s, trial.belt_speed_mps)
+    return dataclasses.replace(trial, time_s=time_s, q=q, belt_speed_mps=belt)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trial", type=Path, help="a 10-s synthetic trial (made if absent)")
+    parser.add_argument("--iterations", type=int, default=25,
+                        help="IPOPT iterations timed per size in the scaling runs")
+    args = parser.parse_args()
+    folder = Path(tempfile.mkdtemp(prefix="pinid-bench-"))
+    participant = Participant(1.80, 75.0, "S1")
+    model = GaitModel.from_urdf(write_urdf(participant, folder / "S1.urdf"))
+    if args.trial:
+        trial = load_trial(args.trial)
+    else:
+        print("making a 10-s synthetic trial ...", flush=True)
+        trial = make_synthetic_trial(model, participant, 1.2, 10.0, seed=1).trial
+    path = SwingPath.from_dict(trial.truth["swing_path"])
+
+    result = solve_start(trial, model, get_backend("ipopt"), path, seed=1)
+    print(f"10-s identification, {len(trial.time_s)} nodes, IPOPT: {result.status}, "
+          f"{result.iterations} iterations, {result.wall_time_s:.1f} s "
+          f"({result.wall_time_s / max(result.iterations, 1):.3f} s/iteration)")
+
+    print(f"\n{'nodes':>6s} {'iterations':>10s} {'wall s':>8s} {'s/iteration':>12s}")
+    sizes, per_iteration = [101, 251, 501, 1001], []
+    limited = get_backend("ipopt", max_iter=args.iterations)
+    for nodes in sizes:
+        start = time.perf_counter()
+        run = solve_start(resample(trial, nodes), model, limited, path, seed=1)
+        wall = time.perf_counter() - start
+        per_iteration.append(wall / max(run.iterations, 1))
+        print(f"{nodes:6d} {run.iterations:10d} {wall:8.2f} {per_iteration[-1]:12.4f}")
+    slope = np.polyfit(np.log(sizes), np.log(per_iteration), 1)[0]
+    print(f"\nlog-log slope of time per iteration against nodes: {slope:.2f}")
+
+
+if __name__ == "__main__":
+    main()
