@@ -62,6 +62,18 @@ def _compile(f: ca.Function, workdir: Path) -> ca.Function | None:
     return ca.external(f.name(), str(so_file))
 
 
+def _gait_model(urdf):
+    """The pinid GaitModel of ``urdf`` if it is a pinid gait-model URDF, else None."""
+    if urdf is None:
+        return None
+    try:
+        from pinid.model import GaitModel
+
+        return GaitModel.from_urdf(urdf)
+    except Exception:  # noqa: BLE001 - any other URDF: benchmark RNEA only
+        return None
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("urdf", nargs="?", help="URDF file (default: the test biped)")
@@ -109,6 +121,16 @@ def main(argv: list[str] | None = None) -> None:
         ("CasADi Function, single call", t_single),
         (f"CasADi Function, map({n}), per node", t_map),
     ]
+    # The full collocation residual of a pinid gait model: RNEA + heel/toe contact (Σ Jᵀ F).
+    gait_model = _gait_model(args.urdf)
+    if gait_model is not None:
+        residual = gait_model.residual
+        residual_map = residual.map(n)
+        tauT, beltT = np.zeros((6, n)), np.full((1, n), 1.2)
+        rows.append(("GaitModel.residual (RNEA + contact), single",
+                     _per_call(lambda: residual(q0, v0, a0, tauT[:, 0], 1.2), 2000)))
+        rows.append((f"GaitModel.residual map({n}), per node",
+                     _per_call(lambda: residual_map(qT, vT, aT, tauT, beltT), 20) / n))
     if not args.no_codegen:
         with tempfile.TemporaryDirectory() as tmp:
             start = time.perf_counter()

@@ -8,6 +8,7 @@ mean squared open-loop torque (N² m²), solved from K random starts on any NLP 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import time
@@ -86,8 +87,42 @@ def trial_swing_path(trial: Trial, model: GaitModel) -> SwingPath:
                           model.leg_length_m).path
 
 
-def _velocity_guess(trial: Trial) -> np.ndarray:
-    return np.gradient(trial.q, trial.time_s, axis=0).T
+GUESS_CUTOFF_HZ = 12.0
+
+
+def initial_guess(trial: Trial, model: GaitModel, rng: np.random.Generator,
+                  perturbation_deg: float, cutoff_hz: float | None = None,
+                  ground_pelvis: bool = False):
+    """(q, v, τ) start of the solver: the data low-passed at 6 Hz, a smooth random angle
+    perturbation (std ``perturbation_deg``), velocities by differences, and the joint torques of
+    inverse dynamics (with contact) of that motion."""
+    from scipy.signal import butter, sosfiltfilt
+
+    rate = trial.sample_rate_hz
+    sos = butter(4, min(cutoff_hz or GUESS_CUTOFF_HZ, 0.4 * rate), fs=rate, output="sos")
+    q = sosfiltfilt(sos, trial.q, axis=0) if cutoff_hz else trial.q.copy()
+    if perturbation_deg > 0:
+        wobble = sosfiltfilt(butter(2, 1.0, fs=rate, output="sos"),
+                             rng.standard_normal(q[:, 2:].shape), axis=0)
+        wobble *= np.radians(perturbation_deg) / max(np.std(wobble), 1e-12)
+        q[:, 2:] += wobble
+    nodes = len(trial.time_s)
+    # Ground-consistent pelvis height: the stiff contact turns millimetres of penetration into
+    # hundreds of newtons, so lift or lower the body until its lowest contact point sits at the
+    # static penetration depth of the contact model.
+    if ground_pelvis:
+        positions, _ = model.contact_kinematics.map(nodes)(q.T, np.zeros((9, nodes)))
+        lowest = np.array(positions)[1].reshape(nodes, 4).min(axis=1)
+        depth = model.mass_kg * 9.81 / (2 * model.contact.stiffness_npm) if model.contact else 0
+        q[:, 1] -= sosfiltfilt(sos, lowest + depth)
+    # Backward differences, as the collocation's kinematic rows q_k − q_{k−1} = h v_k require:
+    # central differences leave those rows violated and send the first Newton steps astray.
+    v = np.vstack([np.zeros((1, 9)), np.diff(q, axis=0)]) / np.gradient(trial.time_s)[:, None]
+    v[0] = v[1]
+    a = np.vstack([np.zeros((1, 9)), np.diff(v, axis=0)]) / np.gradient(trial.time_s)[:, None]
+    residual = model.residual.map(nodes)(q.T, v.T, a.T, np.zeros((6, nodes)),
+                                         trial.belt_speed_mps[None, :])
+    return q.T, v.T, np.clip(np.array(residual)[3:], -1000.0, 1000.0)
 
 
 def _check_trial(trial: Trial) -> None:
@@ -96,38 +131,63 @@ def _check_trial(trial: Trial) -> None:
         raise InputError("time_s", "is not uniformly sampled", "a uniform grid (resample first)")
 
 
-def solve_start(trial: Trial, model: GaitModel, backend: Backend, swing_path: SwingPath,
-                seed: int, gain_bounds: dict | None = None,
-                initial_gains: Gains | None = None, state_perturbation_deg: float = 1.0,
-                tracked: tuple[int, ...] = tuple(LEG_ROWS),
-                torque_rate_weight: float = 0.0,
-                torque_weight: float = TORQUE_WEIGHT) -> StartResult:
-    """One identification solve from a seeded random start; never raises on solver failure."""
-    _check_trial(trial)
-    rng = np.random.default_rng(seed)
-    bounds = {**GAIN_BOUNDS, **(gain_bounds or {})}
-    if initial_gains is None:
-        initial_gains = Gains(**{n: float(rng.uniform(*bounds[n])) for n in GAIN_NAMES})
-    q_guess = trial.q.T.copy()
-    q_guess[2:] += rng.normal(0.0, np.radians(state_perturbation_deg), q_guess[2:].shape)
+def tracking_objective(trial: Trial, tracked, torque_weight: float = TORQUE_WEIGHT,
+                       torque_rate_weight: float = 0.0):
+    """0.99 · mean squared tracking error (deg; pelvis in cm) + torque regularisers."""
     rows = list(tracked)
     measured = ca.DM(trial.q.T[rows])
     nodes = len(trial.time_s)
+    units = ca.repmat(ca.DM([100.0 if r < 2 else 180.0 / np.pi for r in rows]), 1, nodes)
 
     def objective(blocks):
-        error = (blocks["q"][rows, :] - measured) * (180.0 / np.pi)
+        error = (blocks["q"][rows, :] - measured) * units
         tau = blocks["tau_open"]
         rate = (tau[:, 2:] - tau[:, 1:-1]) * (trial.sample_rate_hz / 1000.0)  # kN m/s
         return (TRACKING_WEIGHT * ca.sumsqr(error) / (len(rows) * nodes)
                 + torque_weight * ca.sumsqr(tau) / (6 * nodes)
                 + torque_rate_weight * ca.sumsqr(rate) / (6 * nodes))
 
+    return objective
+
+
+def solve_start(trial: Trial, model: GaitModel, backend: Backend, swing_path: SwingPath,
+                seed: int, gain_bounds: dict | None = None,
+                initial_gains: Gains | None = None, state_perturbation_deg: float = 0.5,
+                tracked: tuple[int, ...] = tuple(LEG_ROWS),
+                torque_rate_weight: float = 0.0,
+                torque_weight: float = TORQUE_WEIGHT, homotopy: bool = True) -> StartResult:
+    """One identification solve from a seeded random start; never raises on solver failure."""
+    _check_trial(trial)
+    rng = np.random.default_rng(seed)
+    bounds = {**GAIN_BOUNDS, **(gain_bounds or {})}
+    if initial_gains is None:
+        initial_gains = Gains(**{n: float(rng.uniform(*bounds[n])) for n in GAIN_NAMES})
+    q_guess, v_guess, tau_guess = initial_guess(trial, model, rng, state_perturbation_deg)
+    objective = tracking_objective(trial, tracked, torque_weight, torque_rate_weight)
+
     schedule = phase_schedule(trial.time_s, trial.events)
     start = time.perf_counter()
+    iterations = 0
     try:
+        if homotopy:
+            # Stage 0: every joint open-loop, tracking all nine coordinates — a dynamically
+            # consistent motion close to the data, from which the closed-loop solve starts
+            # (from raw data its first Newton steps otherwise wander into poor local minima).
+            open_loop = dataclasses.replace(
+                schedule, swings=(),
+                swinging={side: np.zeros_like(f) for side, f in schedule.swinging.items()})
+            first_problem = build_closed_loop_problem(
+                model, trial.time_s, trial.belt_speed_mps, open_loop, swing_path,
+                tracking_objective(trial, tuple(range(9)), torque_weight, torque_rate_weight),
+                q_guess, v_guess, tau_guess, gains=initial_gains)
+            first = backend.solve(first_problem.nlp)
+            iterations += first.iterations
+            if first.status.value in ("converged", "iteration_limit"):
+                staged = first_problem.unpack(first.x)
+                q_guess, v_guess, tau_guess = staged["q"], staged["v"], staged["tau_total"]
         problem = build_closed_loop_problem(
             model, trial.time_s, trial.belt_speed_mps, schedule, swing_path, objective,
-            q_guess, _velocity_guess(trial), gains=None, gain_guess=initial_gains,
+            q_guess, v_guess, tau_guess, gains=None, gain_guess=initial_gains,
             gain_bounds=bounds)
         result = backend.solve(problem.nlp)
     except Exception as error:  # noqa: BLE001 - a failed start is recorded, never fatal
@@ -139,10 +199,11 @@ def solve_start(trial: Trial, model: GaitModel, backend: Backend, swing_path: Sw
     r2, rms, per_joint = fit_metrics(q[LEG_ROWS].T, trial.q[:, LEG_ROWS])
     grf = np.column_stack([np.array(model.contact_forces(q[:, k], values["v"][:, k],
                                                          trial.belt_speed_mps[k])).ravel(
-        order="F") for k in range(nodes)])
+        order="F") for k in range(len(trial.time_s))])
     gains = Gains.from_array(values["gains"]).to_dict()
     return StartResult(seed, result.status.value, float(result.objective), gains,
-                       initial_gains.to_dict(), rms, r2, result.iterations, result.wall_time_s,
+                       initial_gains.to_dict(), rms, r2, iterations + result.iterations,
+                       time.perf_counter() - start,
                        result.message, per_joint, q.T, grf.T)
 
 
@@ -215,9 +276,9 @@ def _plain(value):
 
 
 def _worker(args):
-    trial, urdf_path, backend, swing_path, seed, gain_bounds = args
+    trial, urdf_path, backend, swing_path, seed, gain_bounds, gains = args
     model = GaitModel.from_urdf(urdf_path)
-    return solve_start(trial, model, backend, swing_path, seed, gain_bounds)
+    return solve_start(trial, model, backend, swing_path, seed, gain_bounds, gains)
 
 
 def identify(
@@ -230,13 +291,19 @@ def identify(
     urdf_path: str | os.PathLike | None = None,
     swing_path: SwingPath | None = None,
     gain_bounds: dict[str, tuple[float, float]] | None = None,
+    initial_gains: list[Gains] | None = None,
     progress: bool = False,
 ) -> IdentificationResult:
     """Identify the controller gains of ``trial`` from ``starts`` seeded random starts.
 
-    Starts use seeds ``seed, seed + 1, …``; with ``workers > 1`` they run in parallel local
-    processes. ``swing_path`` defaults to the S2 fit of the trial's own swings.
+    Starts use seeds ``seed, seed + 1, …``: gains uniform within the bounds (or
+    ``initial_gains[i]`` when given), states from the low-passed data with a smooth random
+    perturbation. With ``workers > 1`` they run in parallel local processes. ``swing_path``
+    defaults to the S2 fit of the trial's own swings.
     """
+    if initial_gains is not None and len(initial_gains) != starts:
+        raise InputError("initial_gains", f"has {len(initial_gains)} entries",
+                         f"one per start ({starts})")
     if not 1 <= starts <= 1000:
         raise InputError("starts", f"{starts} is out of range", "1 to 1000")
     if not 1 <= workers <= 64:
@@ -254,12 +321,14 @@ def identify(
     seeds = [seed + i for i in range(starts)]
     results: list[StartResult] = []
     bar = _progress(starts, progress)
+    chosen = initial_gains or [None] * starts
     if workers == 1:
-        for s in seeds:
-            results.append(solve_start(trial, model, solver, path, s, gain_bounds))
+        for s, gains in zip(seeds, chosen, strict=True):
+            results.append(solve_start(trial, model, solver, path, s, gain_bounds, gains))
             bar(results[-1])
     else:
-        jobs = [(trial, str(model.urdf_path), solver, path, s, gain_bounds) for s in seeds]
+        jobs = [(trial, str(model.urdf_path), solver, path, s, gain_bounds, gains)
+                for s, gains in zip(seeds, chosen, strict=True)]
         with ProcessPoolExecutor(max_workers=workers) as pool:
             for result in pool.map(_worker, jobs):
                 results.append(result)
