@@ -89,7 +89,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     trial = load_trial(args.trial)
     output = Path(args.output)
     result = identify(trial, backend=args.backend, starts=args.starts, seed=args.seed,
-                      workers=args.workers, progress=True)
+                      workers=args.workers, swing_path=args.swing_path, progress=True)
     result.trial_file = str(Path(args.trial).resolve())
     result.save(output)
     print_identification(result)
@@ -157,6 +157,9 @@ def build_parser() -> argparse.ArgumentParser:
     ident.add_argument("--starts", type=int, default=10, help="random starts (default 10)")
     ident.add_argument("--seed", type=int, default=1, help="seed of the first start")
     ident.add_argument("--workers", type=int, default=1, help="parallel processes")
+    ident.add_argument("--swing-path", default="auto", choices=("auto", "stored", "fit"),
+                       help="swing-path shape: stored with the trial, fitted to its swings, or "
+                            "auto (stored if present)")
     ident.add_argument("-o", "--output", required=True, metavar="FILE", help="result JSON")
     ident.set_defaults(func=_cmd_identify)
 

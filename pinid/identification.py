@@ -271,6 +271,20 @@ class IdentificationResult:
         return write_text_atomic(path, json.dumps(self.to_dict(), indent=1))
 
 
+def resolve_swing_path(choice: SwingPath | str, trial: Trial, model: GaitModel) -> SwingPath:
+    """The swing path for ``choice`` (a path, ``"fit"``, ``"stored"`` or ``"auto"``)."""
+    if isinstance(choice, SwingPath):
+        return choice
+    stored = trial.truth.get("swing_path")
+    if choice == "stored" or (choice == "auto" and stored):
+        if not stored:
+            raise InputError("swing_path", "the trial stores no swing path", "fit")
+        return SwingPath.from_dict(stored)
+    if choice in ("fit", "auto"):
+        return trial_swing_path(trial, model)
+    raise InputError("swing_path", f"{choice!r} is unknown", "fit, stored or auto")
+
+
 def _plain(value):
     return value is not None
 
@@ -289,7 +303,7 @@ def identify(
     workers: int = 1,
     model: GaitModel | None = None,
     urdf_path: str | os.PathLike | None = None,
-    swing_path: SwingPath | None = None,
+    swing_path: SwingPath | str = "auto",
     gain_bounds: dict[str, tuple[float, float]] | None = None,
     initial_gains: list[Gains] | None = None,
     progress: bool = False,
@@ -298,8 +312,12 @@ def identify(
 
     Starts use seeds ``seed, seed + 1, …``: gains uniform within the bounds (or
     ``initial_gains[i]`` when given), states from the low-passed data with a smooth random
-    perturbation. With ``workers > 1`` they run in parallel local processes. ``swing_path``
-    defaults to the S2 fit of the trial's own swings.
+    perturbation. With ``workers > 1`` they run in parallel local processes.
+
+    ``swing_path``: a :class:`SwingPath`; ``"fit"`` — the S2 fit of the trial's own swings;
+    ``"stored"`` — the path stored with the trial (synthetic trials store the one their
+    generator used, fitted on the participant's unperturbed gait at that speed); ``"auto"``
+    (default) — stored if the trial has one, else fit.
     """
     if initial_gains is not None and len(initial_gains) != starts:
         raise InputError("initial_gains", f"has {len(initial_gains)} entries",
@@ -317,7 +335,7 @@ def identify(
             name = f"pinid_{trial.participant.name}.urdf"
             urdf_path = write_urdf(trial.participant, folder / name)
         model = GaitModel.from_urdf(urdf_path)
-    path = swing_path or trial_swing_path(trial, model)
+    path = resolve_swing_path(swing_path, trial, model)
     seeds = [seed + i for i in range(starts)]
     results: list[StartResult] = []
     bar = _progress(starts, progress)

@@ -1,0 +1,21 @@
+"""``pinid demo`` runs end to end (slow: a few minutes on 2 cores)."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+
+@pytest.mark.slow
+def test_demo_writes_every_output(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "pinid.cli", "demo", "--out-dir", "demo"],
+                         capture_output=True, text=True, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-3000:]
+    folder = tmp_path / "demo"
+    for name in ("F1.urdf", "trial.json", "result.json", "replay.html"):
+        assert (folder / name).stat().st_size > 0, name
+    result = json.loads((folder / "result.json").read_text())
+    assert len(result["starts"]) == 2 and result["truth"]["gains"]["P1"] == 0.7
+    assert "truth" in out.stdout and "SLIP" in out.stdout
+    assert (folder / "slip" / "slip_report" / "identified.json").exists()
