@@ -864,17 +864,9 @@ def add_replay_parser(subparsers) -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m pinid.replay``: the ``replay`` sub-command on its own."""
-    parser = argparse.ArgumentParser(prog="pinid")
-    add_replay_parser(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(["replay", *(sys.argv[1:] if argv is None else argv)])
-    try:
-        return args.func(args)
-    except PinidError as error:
-        print(f"pinid: error: {error}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("pinid: interrupted", file=sys.stderr)
-        return 130
+    from .cli import main as pinid_main
+
+    return pinid_main(["replay", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":

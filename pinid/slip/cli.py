@@ -12,8 +12,6 @@ import sys
 import time
 from pathlib import Path
 
-from .errors import SlipError
-
 
 def _cmd_synth(ns) -> int:
     from .synth import SynthConfig, synthesize
@@ -59,20 +57,6 @@ def _summary_text(study, seconds, report_path) -> str:
     return "\n".join(lines)
 
 
-def _guard(func):
-    def run(ns) -> int:
-        try:
-            return func(ns)
-        except SlipError as e:
-            print(f"pinid slip: error: {e}", file=sys.stderr)
-            return 2
-        except KeyboardInterrupt:
-            print("pinid slip: interrupted", file=sys.stderr)
-            return 130
-
-    return run
-
-
 def add_slip_parser(subparsers) -> argparse.ArgumentParser:
     """Register ``slip`` (with ``synth`` and ``identify``) on ``subparsers``."""
     p = subparsers.add_parser("slip", help="SLIP step-to-step controller identification",
@@ -87,14 +71,14 @@ def add_slip_parser(subparsers) -> argparse.ArgumentParser:
     s.add_argument("-o", "--output", type=Path, default=Path("slip.npz"))
     s.add_argument("--workers", type=int, default=None, help="processes (default: all CPUs)")
     s.add_argument("-q", "--quiet", action="store_true")
-    s.set_defaults(func=_guard(_cmd_synth))
+    s.set_defaults(func=_cmd_synth)
     i = sub.add_parser("identify", help="identify J, K with three methods and evaluate them")
     i.add_argument("data", type=Path, help=".npz written by `slip synth`")
     i.add_argument("-o", "--output", type=Path, default=Path("slip_report"))
     i.add_argument("--bootstrap", type=int, default=1000, help="bootstrap resamples")
     i.add_argument("--workers", type=int, default=None, help="processes (default: all CPUs)")
     i.add_argument("-q", "--quiet", action="store_true")
-    i.set_defaults(func=_guard(_cmd_identify))
+    i.set_defaults(func=_cmd_identify)
     return p
 
 
@@ -122,12 +106,10 @@ def run_demo(out_dir: Path) -> dict:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m pinid.slip.cli")
-    sub = parser.add_subparsers(dest="command", metavar="{slip}")
-    sub.required = True
-    add_slip_parser(sub)
-    ns = parser.parse_args(argv)
-    return ns.func(ns)
+    """``python -m pinid.slip.cli slip …``: the same as ``pinid slip …``."""
+    from ..cli import main as pinid_main
+
+    return pinid_main(sys.argv[1:] if argv is None else argv)
 
 
 if __name__ == "__main__":

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from ..errors import PinidError
 
-class SlipError(Exception):
+
+class SlipError(PinidError):
     """Base class of every error raised by :mod:`pinid.slip`."""
 
 
