@@ -88,6 +88,14 @@ class IpoptBackend(Backend):
         self.casadi_options = dict(casadi_options or {})
         self._cache: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
+    def __getstate__(self) -> dict:
+        # Solvers are not picklable; a copy sent to a worker process rebuilds its own.
+        return {k: v for k, v in self.__dict__.items() if k != "_cache"}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._cache = weakref.WeakKeyDictionary()
+
     # ------------------------------------------------------------------ build
     def _solver(self, nlp: NLP, warm: bool) -> ca.Function:
         per_nlp = self._cache.setdefault(nlp, {})

@@ -5,13 +5,16 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import numpy as np
+
 from .anthropometry import table1_participant
+from .controller import GAIN_BOUNDS, GAIN_NAMES, Gains
 from .conventions import GRAVITY_MPS2
 from .urdf import write_urdf
 
 DEMO_SPEED_MPS = 1.2
 DEMO_DURATION_S = 6.0
-DEMO_STARTS = 2
+DEMO_STARTS = (Gains(1.0, 1.0, 2000.0, 300.0, 2000.0, 300.0), None)
 
 
 def _segment_table(participant) -> None:
@@ -57,8 +60,13 @@ def run_demo(out_dir: Path) -> dict:
     trial_path = save_trial(made.trial, out_dir / "trial.json")
     print(f"   trial: {trial_path}")
 
-    print(f"\n3. Identification, {DEMO_STARTS} random starts (IPOPT)")
-    result = identify(made.trial, starts=DEMO_STARTS, seed=1, model=model, progress=True)
+    print(f"\n3. Identification, {len(DEMO_STARTS)} starts (IPOPT): capture-point theory "
+          "gains (P1 = P2 = 1, mid-range PD) and gains drawn at random within the bounds")
+    rng = np.random.default_rng(11)
+    starts = [Gains(*(rng.uniform(*GAIN_BOUNDS[n]) for n in GAIN_NAMES)) if g is None else g
+              for g in DEMO_STARTS]
+    result = identify(made.trial, starts=len(starts), seed=1, model=model,
+                      initial_gains=starts, progress=True)
     result.trial_file = str(trial_path.resolve())
     result_path = result.save(out_dir / "result.json")
     print_identification(result)

@@ -166,3 +166,12 @@ def test_invalid_start_names_argument():
 def test_nlp_without_constraints_ok():
     nlp = NLP(**_good(g=ca.SX(0, 1), lbg=[], ubg=[]))
     assert nlp.m == 0
+
+
+def test_backends_survive_pickling_for_worker_processes():
+    import pickle
+
+    for name in available_backends():
+        backend = pickle.loads(pickle.dumps(get_backend(name, max_iter=200)))
+        result = backend.solve(P.hs071().nlp)
+        assert result.status is Status.CONVERGED
