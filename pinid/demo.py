@@ -73,7 +73,10 @@ def run_demo(out_dir: Path) -> dict:
     print(f"   result: {result_path}")
 
     print("\n4. Replay")
-    html = run_demo_replay(result_path, out_dir / "replay.html")
+    # the identified motion with the measured one as a ghost; the trial alone if no start
+    # converged (a result without a best start has no identified motion to show)
+    source = result_path if result.best is not None else trial_path
+    html = run_demo_replay(source, out_dir / "replay.html")
 
     print("\n5. SLIP step-to-step identification (small version)")
     slip = run_slip_demo(out_dir / "slip")
