@@ -14,6 +14,7 @@ from .urdf import write_urdf
 
 DEMO_SPEED_MPS = 1.2
 DEMO_DURATION_S = 6.0
+DEMO_MAX_ITERATIONS = 400
 DEMO_STARTS = (Gains(1.0, 1.0, 2000.0, 300.0, 2000.0, 300.0), None)
 
 
@@ -30,6 +31,8 @@ def _segment_table(participant) -> None:
 
 def run_demo(out_dir: Path) -> dict:
     """Run the demo into ``out_dir`` and print what it does; returns the written paths."""
+    from backends import get_backend
+
     from .cli import print_identification
     from .identification import identify
     from .model import GaitModel
@@ -65,7 +68,9 @@ def run_demo(out_dir: Path) -> dict:
     rng = np.random.default_rng(11)
     starts = [Gains(*(rng.uniform(*GAIN_BOUNDS[n]) for n in GAIN_NAMES)) if g is None else g
               for g in DEMO_STARTS]
-    result = identify(made.trial, starts=len(starts), seed=1, model=model,
+    # capped so the demo stays within minutes; a capped start is reported as such
+    backend = get_backend("ipopt", max_iter=DEMO_MAX_ITERATIONS)
+    result = identify(made.trial, backend=backend, starts=len(starts), seed=1, model=model,
                       initial_gains=starts, progress=True)
     result.trial_file = str(trial_path.resolve())
     result_path = result.save(out_dir / "result.json")
