@@ -352,7 +352,7 @@ def identify(
                 results.append(result)
                 bar(result)
     return IdentificationResult(solver.name, trial.name, results, dict(trial.truth), path,
-                                trial.time_s, urdf=str(model.urdf_path))
+                                trial.time_s, urdf=str(Path(model.urdf_path).resolve()))
 
 
 def _progress(total: int, enabled: bool):
