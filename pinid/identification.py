@@ -262,9 +262,8 @@ class IdentificationResult:
             "starts": [s.summary() for s in self.starts],
             "similar_best": {"count": len(self.similar_best),
                              "gain_std_percent": self.gain_std_percent()},
-            "truth": _plain(self.truth.get("gains")) and {
-                "gains": self.truth.get("gains"), "noise_deg": self.truth.get("noise_deg"),
-                "seed": self.truth.get("seed")},
+            "truth": {"gains": self.truth["gains"], "noise_deg": self.truth.get("noise_deg"),
+                      "seed": self.truth.get("seed")} if self.truth.get("gains") else None,
         }
 
     def save(self, path: str | os.PathLike) -> Path:
@@ -283,10 +282,6 @@ def resolve_swing_path(choice: SwingPath | str, trial: Trial, model: GaitModel) 
     if choice in ("fit", "auto"):
         return trial_swing_path(trial, model)
     raise InputError("swing_path", f"{choice!r} is unknown", "fit, stored or auto")
-
-
-def _plain(value):
-    return value is not None
 
 
 def _worker(args):

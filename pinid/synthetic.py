@@ -58,7 +58,7 @@ def belt_speed_profile(time_s: np.ndarray, mean_mps: float, std_mps: float = DEF
 
 def _resample_periodic(gait: PeriodicGait, time_s: np.ndarray):
     """q, v, τ, GRF of the repeated periodic gait at ``time_s`` (linear interpolation)."""
-    half, nodes = gait.half_cycle_s, gait.q.shape[1]
+    half = gait.half_cycle_s
     cycle_t = np.concatenate([gait.time_s, gait.time_s[1:] + half])
 
     def full(a, b):
@@ -74,7 +74,6 @@ def _resample_periodic(gait: PeriodicGait, time_s: np.ndarray):
         "grf": full(gait.grf, swap_sides(gait.grf)),
     }
     phase = np.mod(time_s - time_s[0], 2 * half)
-    del nodes
     return {k: np.vstack([np.interp(phase, cycle_t, row) for row in s]) for k, s in series.items()}
 
 
