@@ -28,7 +28,7 @@ from .conventions import LEG_JOINTS
 from .errors import InputError
 from .model import GaitModel
 from .phases import phase_schedule
-from .swing_path import SwingPath, fit_swing_path
+from .swing_path import SwingPath, fit_swing_path, measured_swings
 from .trial import Trial
 from .urdf import write_text_atomic
 
@@ -80,10 +80,8 @@ def fit_metrics(identified: np.ndarray, measured: np.ndarray) -> tuple[float, fl
 
 def trial_swing_path(trial: Trial, model: GaitModel) -> SwingPath:
     """Swing path fitted (S2) to the trial's own measured swings."""
-    from .synthetic import swing_paths
-
     lengths = model.segment_lengths_m
-    return fit_swing_path(swing_paths(trial, lengths["thigh"], lengths["shank"]),
+    return fit_swing_path(measured_swings(trial, lengths["thigh"], lengths["shank"]),
                           model.leg_length_m).path
 
 

@@ -130,3 +130,24 @@ def fit_swing_path(
 def compare_orders(swings, leg_length_m: float, orders=range(1, 7)) -> dict[int, SwingPathFit]:
     """Fit every order in ``orders`` (S2 compares 1–6) and return the fits by order."""
     return {order: fit_swing_path(swings, leg_length_m, order) for order in orders}
+
+
+def measured_swings(trial, thigh_m: float, shank_m: float):
+    """Measured swings ``(t, x, z)`` of a trial: the ankle relative to the pelvis (m) from each
+    toe-off to the next heel strike (S2's input)."""
+    from .controller import ankle_relative_to_pelvis  # the controller imports this module
+
+    swings = []
+    for side in ("r", "l"):
+        events = trial.events[side]
+        for toe_off in events.toe_off_s:
+            later = events.heel_strike_s[events.heel_strike_s > toe_off]
+            if len(later) == 0:
+                continue
+            inside = (trial.time_s >= toe_off) & (trial.time_s <= later[0])
+            if inside.sum() < 5:
+                continue
+            x, z = ankle_relative_to_pelvis(trial.q[inside].T, side, thigh_m, shank_m)
+            swings.append((trial.time_s[inside], np.asarray(x, float).ravel(),
+                           np.asarray(z, float).ravel()))
+    return swings

@@ -20,13 +20,13 @@ from backends import get_backend
 
 from .anthropometry import Participant
 from .closed_loop import build_closed_loop_problem
-from .controller import Gains, ankle_relative_to_pelvis
+from .controller import Gains
 from .conventions import GRAVITY_MPS2
 from .errors import InputError, PinidError, check_number
 from .model import GaitModel
 from .periodic import PeriodicGait, gait_events, mirror, periodic_gait, periodic_trial
 from .phases import phase_schedule
-from .swing_path import SwingPathFit, fit_swing_path
+from .swing_path import SwingPathFit, fit_swing_path, measured_swings
 from .trial import Trial
 
 NODES_PER_SECOND = 50
@@ -77,24 +77,6 @@ def _resample_periodic(gait: PeriodicGait, time_s: np.ndarray):
     return {k: np.vstack([np.interp(phase, cycle_t, row) for row in s]) for k, s in series.items()}
 
 
-def swing_paths(trial: Trial, thigh_m: float, shank_m: float):
-    """Measured swings ``(t, x, z)`` of the ankle relative to the pelvis between the events."""
-    swings = []
-    for side in ("r", "l"):
-        events = trial.events[side]
-        for toe_off in events.toe_off_s:
-            later = events.heel_strike_s[events.heel_strike_s > toe_off]
-            if len(later) == 0:
-                continue
-            inside = (trial.time_s >= toe_off) & (trial.time_s <= later[0])
-            if inside.sum() < 5:
-                continue
-            x, z = ankle_relative_to_pelvis(trial.q[inside].T, side, thigh_m, shank_m)
-            swings.append((trial.time_s[inside], np.asarray(x, float).ravel(),
-                           np.asarray(z, float).ravel()))
-    return swings
-
-
 @dataclass
 class SyntheticTrial:
     """A synthetic trial and how it was made."""
@@ -134,7 +116,7 @@ def make_synthetic_trial(
         periodic = periodic_gait(model, speed, progress=progress)
     nominal_trial = periodic_trial(model, periodic, participant, cycles=3)
     lengths = model.segment_lengths_m
-    swing_fit = fit_swing_path(swing_paths(nominal_trial, lengths["thigh"], lengths["shank"]),
+    swing_fit = fit_swing_path(measured_swings(nominal_trial, lengths["thigh"], lengths["shank"]),
                                model.leg_length_m)
 
     nodes = int(round(duration * NODES_PER_SECOND)) + 1
