@@ -126,7 +126,9 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="pinid", description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="pinid", description="pinid: identify how people control their walking (URDF from "
+        "anthropometry, synthetic trials, controller identification, replay, SLIP study).")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     urdf = commands.add_parser("urdf", help="write the gait-model URDF of a participant")
