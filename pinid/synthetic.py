@@ -136,7 +136,10 @@ def make_synthetic_trial(
         return (angles + pelvis + 1e-4 * ca.sumsqr(tau_open)) / nodes
 
     say(f"[2/3] closed loop with true gains, {duration:.0f} s, {nodes} nodes")
-    solver = get_backend(backend) if isinstance(backend, str) else backend
+    # The stored motion must satisfy the dynamics to well below 1e-6 N m at every node; rows are
+    # scaled by body weight, so ask for a scaled violation of 1e-10 (≈ 1e-7 N).
+    solver = get_backend(backend, constr_viol_tol=1e-10) if isinstance(backend, str) \
+        else backend
     guess = (nominal["q"], nominal["v"], nominal["tau"])
     iterations = 0
     # Phases are fixed from gait events, and the stored events are detected from the motion's
