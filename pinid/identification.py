@@ -85,34 +85,23 @@ def trial_swing_path(trial: Trial, model: GaitModel) -> SwingPath:
                           model.leg_length_m).path
 
 
-GUESS_CUTOFF_HZ = 12.0
-
-
 def initial_guess(trial: Trial, model: GaitModel, rng: np.random.Generator,
-                  perturbation_deg: float, cutoff_hz: float | None = None,
-                  ground_pelvis: bool = False):
-    """(q, v, τ) start of the solver: the data low-passed at 6 Hz, a smooth random angle
-    perturbation (std ``perturbation_deg``), velocities by differences, and the joint torques of
-    inverse dynamics (with contact) of that motion."""
+                  perturbation_deg: float, cutoff_hz: float | None = None):
+    """(q, v, τ) start of the solver: the data (low-passed at ``cutoff_hz`` if given) plus a
+    smooth random angle perturbation (std ``perturbation_deg``), velocities by backward
+    differences, and the joint torques of inverse dynamics (with contact) of that motion."""
     from scipy.signal import butter, sosfiltfilt
 
     rate = trial.sample_rate_hz
-    sos = butter(4, min(cutoff_hz or GUESS_CUTOFF_HZ, 0.4 * rate), fs=rate, output="sos")
-    q = sosfiltfilt(sos, trial.q, axis=0) if cutoff_hz else trial.q.copy()
+    q = trial.q.copy()
+    if cutoff_hz:
+        q = sosfiltfilt(butter(4, min(cutoff_hz, 0.4 * rate), fs=rate, output="sos"), q, axis=0)
     if perturbation_deg > 0:
         wobble = sosfiltfilt(butter(2, 1.0, fs=rate, output="sos"),
                              rng.standard_normal(q[:, 2:].shape), axis=0)
         wobble *= np.radians(perturbation_deg) / max(np.std(wobble), 1e-12)
         q[:, 2:] += wobble
     nodes = len(trial.time_s)
-    # Ground-consistent pelvis height: the stiff contact turns millimetres of penetration into
-    # hundreds of newtons, so lift or lower the body until its lowest contact point sits at the
-    # static penetration depth of the contact model.
-    if ground_pelvis:
-        positions, _ = model.contact_kinematics.map(nodes)(q.T, np.zeros((9, nodes)))
-        lowest = np.array(positions)[1].reshape(nodes, 4).min(axis=1)
-        depth = model.mass_kg * 9.81 / (2 * model.contact.stiffness_npm) if model.contact else 0
-        q[:, 1] -= sosfiltfilt(sos, lowest + depth)
     # Backward differences, as the collocation's kinematic rows q_k − q_{k−1} = h v_k require:
     # central differences leave those rows violated and send the first Newton steps astray.
     v = np.vstack([np.zeros((1, 9)), np.diff(q, axis=0)]) / np.gradient(trial.time_s)[:, None]

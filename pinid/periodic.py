@@ -3,8 +3,10 @@
 Half a gait cycle on a backward-Euler grid; the right leg at the end equals the left leg at the
 start (and vice versa), pelvis height, trunk and all velocities likewise, pelvis x returns to
 its start (walking in place on the treadmill: average speed zero in the treadmill frame). The
-half-cycle duration is free. Objective: mean squared joint torque. The start is a sinusoidal
-guess; higher speeds are reached by continuation, each solve warm-starting the next.
+half-cycle duration is fixed from the typical cadence at the speed (or left free on request).
+Objective: mean squared joint torque plus small acceleration, GRF-rate and foot-slip penalties.
+The start is a sinusoidal guess; higher speeds are reached by continuation, each solve
+warm-starting the next.
 """
 
 from __future__ import annotations
