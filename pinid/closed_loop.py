@@ -30,6 +30,21 @@ GAIN_SCALES = np.array([1.0, 1.0, 1000.0, 100.0, 1000.0, 100.0])
 OPEN_LOOP_TORQUE_BOUND_NM = 1500.0
 
 
+def torque_rate_penalty(tau_open, active: np.ndarray, sample_rate_hz: float):
+    """Sum of squared open-loop torque rates (kN m/s)² between consecutive active nodes.
+
+    ``active`` (6 × N booleans, :meth:`PhaseSchedule.torque_active`) masks the rows that are
+    open-loop at both nodes, so the switch to PD control at swing start is not penalised.
+    Muscle torques are smooth; without this prior the free stance torques follow the
+    measurement noise, and through the swing reference (which depends on the stance leg's
+    velocity) they let the swing leg follow it too.
+    """
+    # Column 0 does not enter the backward-Euler dynamics, so it is left out.
+    both = ca.DM((active[:, 2:] & active[:, 1:-1]).astype(float))
+    rate = (tau_open[:, 2:] - tau_open[:, 1:-1]) * (sample_rate_hz / 1000.0)
+    return ca.sumsqr(rate * both)
+
+
 def _reference_function(controller: SwingController, side: str) -> ca.Function:
     q, v, q_start = (ca.SX.sym(n, NQ) for n in ("q", "v", "q_start"))
     tau, left, p1, p2 = (ca.SX.sym(n) for n in ("tau", "time_left", "P1", "P2"))

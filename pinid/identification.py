@@ -3,7 +3,10 @@
 Find the gains P = [P1, P2, Kp_hip, Kd_hip, Kp_knee, Kd_knee] and the open-loop torques that make
 the closed-loop model reproduce a trial's six leg joint angles: backward-Euler collocation
 (:mod:`pinid.closed_loop`) with objective 0.99 · mean squared angle error (deg²) + 0.01 · 1e-4 ·
-mean squared open-loop torque (N² m²), solved from K random starts on any NLP backend.
+mean squared open-loop torque (N² m²) + 0.1 · mean squared open-loop torque rate ((kN m/s)²,
+a smoothness prior not in the paper: without it the free stance torques fit the measurement
+noise), solved from K random starts on any NLP backend. Each start first solves an open-loop
+problem against the data low-passed at 6 Hz, for a smooth start of the closed loop.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ import numpy as np
 
 from backends import Backend, get_backend
 
-from .closed_loop import build_closed_loop_problem
+from .closed_loop import build_closed_loop_problem, torque_rate_penalty
 from .controller import GAIN_BOUNDS, GAIN_NAMES, Gains
 from .conventions import LEG_JOINTS
 from .errors import InputError
@@ -35,6 +38,11 @@ from .urdf import write_text_atomic
 RESULT_FORMAT = "pinid-identification-result"
 TRACKING_WEIGHT = 0.99
 TORQUE_WEIGHT = 0.01 * 1e-4
+TORQUE_RATE_WEIGHT = 0.1
+"""Weight of the mean squared open-loop torque rate ((kN m/s)²): the smoothness prior that stops
+the free stance torques from fitting measurement noise (see :func:`torque_rate_penalty`)."""
+STAGE0_CUTOFF_HZ = 6.0
+STAGE0_TORQUE_RATE_WEIGHT = 1.0
 SIMILAR_BEST_TOLERANCE = 0.05
 LEG_ROWS = list(range(3, 9))
 
@@ -85,20 +93,23 @@ def trial_swing_path(trial: Trial, model: GaitModel) -> SwingPath:
                           model.leg_length_m).path
 
 
-def initial_guess(trial: Trial, model: GaitModel, rng: np.random.Generator,
-                  perturbation_deg: float, cutoff_hz: float | None = None):
-    """(q, v, τ) start of the solver: the data (low-passed at ``cutoff_hz`` if given) plus a
-    smooth random angle perturbation (std ``perturbation_deg``), velocities by backward
-    differences, and the joint torques of inverse dynamics (with contact) of that motion."""
+def lowpass(q: np.ndarray, sample_rate_hz: float, cutoff_hz: float) -> np.ndarray:
+    """Zero-lag 4th-order Butterworth low-pass of each column of ``q`` (n × m)."""
     from scipy.signal import butter, sosfiltfilt
 
+    cutoff = min(cutoff_hz, 0.4 * sample_rate_hz)
+    return sosfiltfilt(butter(4, cutoff, fs=sample_rate_hz, output="sos"), q, axis=0)
+
+
+def initial_guess(trial: Trial, model: GaitModel, rng: np.random.Generator,
+                  perturbation_deg: float):
+    """(q, v, τ) start of the solver: the trial's angles plus a smooth random perturbation
+    (std ``perturbation_deg``), velocities by backward differences, and the joint torques of
+    inverse dynamics (with contact) of that motion."""
     rate = trial.sample_rate_hz
     q = trial.q.copy()
-    if cutoff_hz:
-        q = sosfiltfilt(butter(4, min(cutoff_hz, 0.4 * rate), fs=rate, output="sos"), q, axis=0)
     if perturbation_deg > 0:
-        wobble = sosfiltfilt(butter(2, 1.0, fs=rate, output="sos"),
-                             rng.standard_normal(q[:, 2:].shape), axis=0)
+        wobble = lowpass(rng.standard_normal(q[:, 2:].shape), rate, 1.0)
         wobble *= np.radians(perturbation_deg) / max(np.std(wobble), 1e-12)
         q[:, 2:] += wobble
     nodes = len(trial.time_s)
@@ -118,9 +129,13 @@ def _check_trial(trial: Trial) -> None:
         raise InputError("time_s", "is not uniformly sampled", "a uniform grid (resample first)")
 
 
-def tracking_objective(trial: Trial, tracked, torque_weight: float = TORQUE_WEIGHT,
-                       torque_rate_weight: float = 0.0):
-    """0.99 · mean squared tracking error (deg; pelvis in cm) + torque regularisers."""
+def tracking_objective(trial: Trial, tracked, active: np.ndarray,
+                       torque_weight: float = TORQUE_WEIGHT,
+                       torque_rate_weight: float = TORQUE_RATE_WEIGHT):
+    """0.99 · mean squared tracking error (deg; pelvis in cm) + torque regularisers.
+
+    ``active`` (6 × N) marks the open-loop torques (see :func:`torque_rate_penalty`).
+    """
     rows = list(tracked)
     measured = ca.DM(trial.q.T[rows])
     nodes = len(trial.time_s)
@@ -129,10 +144,10 @@ def tracking_objective(trial: Trial, tracked, torque_weight: float = TORQUE_WEIG
     def objective(blocks):
         error = (blocks["q"][rows, :] - measured) * units
         tau = blocks["tau_open"]
-        rate = (tau[:, 2:] - tau[:, 1:-1]) * (trial.sample_rate_hz / 1000.0)  # kN m/s
+        rate = torque_rate_penalty(tau, active, trial.sample_rate_hz)
         return (TRACKING_WEIGHT * ca.sumsqr(error) / (len(rows) * nodes)
                 + torque_weight * ca.sumsqr(tau) / (6 * nodes)
-                + torque_rate_weight * ca.sumsqr(rate) / (6 * nodes))
+                + torque_rate_weight * rate / (6 * nodes))
 
     return objective
 
@@ -141,7 +156,7 @@ def solve_start(trial: Trial, model: GaitModel, backend: Backend, swing_path: Sw
                 seed: int, gain_bounds: dict | None = None,
                 initial_gains: Gains | None = None, state_perturbation_deg: float = 0.5,
                 tracked: tuple[int, ...] = tuple(LEG_ROWS),
-                torque_rate_weight: float = 0.0,
+                torque_rate_weight: float = TORQUE_RATE_WEIGHT,
                 torque_weight: float = TORQUE_WEIGHT, homotopy: bool = True) -> StartResult:
     """One identification solve from a seeded random start; never raises on solver failure."""
     _check_trial(trial)
@@ -149,23 +164,29 @@ def solve_start(trial: Trial, model: GaitModel, backend: Backend, swing_path: Sw
     bounds = {**GAIN_BOUNDS, **(gain_bounds or {})}
     if initial_gains is None:
         initial_gains = Gains(**{n: float(rng.uniform(*bounds[n])) for n in GAIN_NAMES})
-    q_guess, v_guess, tau_guess = initial_guess(trial, model, rng, state_perturbation_deg)
-    objective = tracking_objective(trial, tracked, torque_weight, torque_rate_weight)
-
+    # The start follows the data low-passed at STAGE0_CUTOFF_HZ: the swing reference depends on
+    # the stance leg's velocity, so a start that follows the noise gives garbage references.
+    smooth = dataclasses.replace(trial, q=lowpass(trial.q, trial.sample_rate_hz,
+                                                  STAGE0_CUTOFF_HZ))
+    q_guess, v_guess, tau_guess = initial_guess(smooth, model, rng, state_perturbation_deg)
     schedule = phase_schedule(trial.time_s, trial.events)
+    objective = tracking_objective(trial, tracked, schedule.torque_active(), torque_weight,
+                                   torque_rate_weight)
     start = time.perf_counter()
     iterations = 0
     try:
         if homotopy:
-            # Stage 0: every joint open-loop, tracking all nine coordinates — a dynamically
-            # consistent motion close to the data, from which the closed-loop solve starts
-            # (from raw data its first Newton steps otherwise wander into poor local minima).
+            # Stage 0: every joint open-loop with smooth torques, tracking all nine low-passed
+            # coordinates — a smooth, dynamically consistent motion close to the data, from
+            # which the closed-loop solve starts (from raw data its first Newton steps
+            # otherwise wander into poor local minima with the PD gains at their bounds).
             open_loop = dataclasses.replace(
                 schedule, swings=(),
                 swinging={side: np.zeros_like(f) for side, f in schedule.swinging.items()})
             first_problem = build_closed_loop_problem(
                 model, trial.time_s, trial.belt_speed_mps, open_loop, swing_path,
-                tracking_objective(trial, tuple(range(9)), torque_weight, torque_rate_weight),
+                tracking_objective(smooth, tuple(range(9)), open_loop.torque_active(),
+                                   torque_weight, STAGE0_TORQUE_RATE_WEIGHT),
                 q_guess, v_guess, tau_guess, gains=initial_gains)
             first = backend.solve(first_problem.nlp)
             iterations += first.iterations

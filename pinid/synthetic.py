@@ -19,7 +19,7 @@ from scipy.signal import butter, sosfiltfilt
 from backends import get_backend
 
 from .anthropometry import Participant
-from .closed_loop import build_closed_loop_problem
+from .closed_loop import build_closed_loop_problem, torque_rate_penalty
 from .controller import Gains
 from .conventions import GRAVITY_MPS2
 from .errors import InputError, PinidError, check_number
@@ -35,6 +35,9 @@ DEFAULT_BELT_STD_MPS = 0.1
 DEFAULT_BELT_CUTOFF_HZ = 1.0
 MAX_PHASE_PASSES = 3
 CONTACT_MARGIN_BW = 0.01
+TORQUE_RATE_WEIGHT = 1.0
+"""Weight of the open-loop torque-rate penalty ((kN m/s)² per node, against deg² of tracking
+the periodic gait): the synthetic walker's open-loop (muscle) torques are smooth."""
 TRUE_GAINS = Gains(P1=0.7, P2=0.85, Kp_hip=1200.0, Kd_hip=150.0, Kp_knee=800.0, Kd_knee=120.0)
 
 
@@ -101,12 +104,14 @@ def make_synthetic_trial(
     backend="ipopt",
     progress: bool = False,
     periodic: PeriodicGait | None = None,
+    torque_rate_weight: float = TORQUE_RATE_WEIGHT,
 ) -> SyntheticTrial:
     """A perturbed trial made by the closed loop with ``gains`` (see the module docstring)."""
     speed = check_number("belt_speed_mps", belt_speed_mps, 0.5, 2.0, "m/s")
     duration = check_number("duration_s", duration_s, 1.0, 120.0, "s")
     noise = check_number("noise_deg", noise_deg, 0.0, 10.0, "deg")
     check_number("belt_std_mps", belt_std_mps, 0.0, 0.5, "m/s")
+    check_number("torque_rate_weight", torque_rate_weight, 0.0, 1e6, "per (kN m/s)²")
     if seed < 0:
         raise InputError("seed", f"{seed} is negative", "a non-negative integer")
     start = time.perf_counter()
@@ -129,11 +134,18 @@ def make_synthetic_trial(
     angle_rows = [2, 3, 4, 5, 6, 7, 8]
     target = ca.DM(nominal["q"])
 
-    def objective(blocks):
-        q, tau_open = blocks["q"], blocks["tau_open"]
-        angles = ca.sumsqr((q[angle_rows, :] - target[angle_rows, :]) * (180 / np.pi))
-        pelvis = ca.sumsqr((q[0:2, :] - target[0:2, :]) * 100.0)  # cm
-        return (angles + pelvis + 1e-4 * ca.sumsqr(tau_open)) / nodes
+    def objective_for(schedule):
+        active = schedule.torque_active()
+
+        def objective(blocks):
+            q, tau_open = blocks["q"], blocks["tau_open"]
+            angles = ca.sumsqr((q[angle_rows, :] - target[angle_rows, :]) * (180 / np.pi))
+            pelvis = ca.sumsqr((q[0:2, :] - target[0:2, :]) * 100.0)  # cm
+            smooth = torque_rate_weight * torque_rate_penalty(tau_open, active,
+                                                              NODES_PER_SECOND)
+            return (angles + pelvis + 1e-4 * ca.sumsqr(tau_open) + smooth) / nodes
+
+        return objective
 
     say(f"[2/3] closed loop with true gains, {duration:.0f} s, {nodes} nodes")
     # The stored motion must satisfy the dynamics to well below 1e-6 N m at every node; rows are
@@ -148,7 +160,7 @@ def make_synthetic_trial(
     # the motion; a second pass is a safety net.
     for _ in range(MAX_PHASE_PASSES):
         problem = build_closed_loop_problem(model, time_s, belt, schedule, swing_fit.path,
-                                            objective, *guess, gains=gains,
+                                            objective_for(schedule), *guess, gains=gains,
                                             contact_margin_bw=CONTACT_MARGIN_BW)
         result = solver.solve(problem.nlp)
         iterations += result.iterations
@@ -181,6 +193,7 @@ def make_synthetic_trial(
         "belt_speed_mean_mps": speed,
         "belt_speed_std_mps": float(np.std(belt)),
         "swing_path": swing_fit.path.to_dict(),
+        "torque_rate_weight": torque_rate_weight,
         "q": q.T, "v": v.T, "tau": tau.T,
         "grf": {"time_s": time_s, "forces": grf.T},
         "contact": model.contact.to_dict() if model.contact else None,

@@ -1,9 +1,10 @@
 """End-to-end identification on synthetic trials with known gains (slow; run by .ci/run).
 
-What is asserted is what pinid achieves today, not yet the identification issue's targets
-(P1, P2 within 2 %, PD gains within 10 %): from a start 30–50 % off the truth, P1 and P2 within
-5 % (measured 1.0–3.3 %) and R² ≥ 0.99. The PD gains are printed beside the truth but not
-asserted: on 10-s trials with 0.5° noise they come out 8–280 % off, often at a bound.
+Asserted: the best of three starts 30–50 % off the truth recovers P1 and P2 within 3 % and
+fits with R² ≥ 0.99 (measured on F1: P1 +2.0 %, P2 −0.4 %; the issue's target is 2 %). The PD
+gains are printed beside the truth but not asserted: on 10-s trials with 0.5° noise the fit
+follows part of the noise (tracking RMS below the noise level) and the PD gains come out
+10–100 % off, the knee's often at a bound — the issue's 10 % target for them is not met.
 """
 
 import pytest
@@ -18,8 +19,8 @@ from pinid.synthetic import TRUE_GAINS, make_synthetic_trial
 pytestmark = pytest.mark.slow
 
 PARTICIPANTS = {"S1": Participant(1.80, 75.0, "S1", "male"), "F1": table1_participant("F1")}
-WRONG = Gains(TRUE_GAINS.P1 * 1.5, TRUE_GAINS.P2 * 0.5, TRUE_GAINS.Kp_hip * 1.5,
-              TRUE_GAINS.Kd_hip * 0.7, TRUE_GAINS.Kp_knee * 0.7, TRUE_GAINS.Kd_knee * 1.4)
+WRONG = [Gains(*(TRUE_GAINS.to_array() * factors)) for factors in (
+    (1.5, 0.5, 1.5, 0.7, 0.7, 1.4), (0.5, 1.5, 0.7, 1.4, 1.5, 0.7), (1.4, 1.4, 0.6, 0.6, 1.3, 1.3))]
 
 
 @pytest.fixture(scope="module", params=sorted(PARTICIPANTS))
@@ -32,15 +33,19 @@ def synthetic(request, tmp_path_factory):
     return model, made.trial
 
 
-def test_foot_placement_gains_recovered_from_wrong_start(synthetic):
+def test_foot_placement_gains_recovered_from_wrong_starts(synthetic):
     model, trial = synthetic
-    result = identify(trial, starts=1, seed=1, model=model, initial_gains=[WRONG])
+    result = identify(trial, starts=3, seed=1, model=model, initial_gains=WRONG, workers=2)
+    for start in result.starts:
+        print(start.seed, start.status, f"RMS {start.rms_deg:.3f}°",
+              {n: f"{100 * (start.gains[n] / TRUE_GAINS.to_dict()[n] - 1):+.1f} %"
+               for n in start.gains})
     best = result.best
     assert best is not None, [s.message for s in result.starts]
     truth = TRUE_GAINS.to_dict()
     errors = {n: (best.gains[n] - truth[n]) / truth[n] for n in GAIN_NAMES}
     print({n: f"{100 * e:+.1f} %" for n, e in errors.items()})
-    assert abs(errors["P1"]) < 0.05 and abs(errors["P2"]) < 0.05, errors
+    assert abs(errors["P1"]) < 0.03 and abs(errors["P2"]) < 0.03, errors
     assert best.r2 >= 0.99
     assert result.to_dict()["truth"]["gains"] == truth
 
