@@ -519,6 +519,10 @@ class SqpOsqpBackend(Backend):
         soc_keeps_delta: bool = False,
         delta_inertia_factor: float = 2.0,
         delta_init: float = 1e-3,
+        delta_on_short_step: bool = True,
+        trust_radius: float | None = None,
+        trust_radius_min: float = 1e-6,
+        trust_radius_max: float = 1e3,
     ):
         if hessian not in ("exact", "gauss-newton", "auto"):
             raise ValueError(f"hessian must be 'exact', 'gauss-newton' or 'auto', got {hessian!r}")
@@ -585,6 +589,10 @@ class SqpOsqpBackend(Backend):
         self.soc_keeps_delta = bool(soc_keeps_delta)
         self.delta_inertia_factor = float(delta_inertia_factor)
         self.delta_init = float(delta_init)
+        self.delta_on_short_step = bool(delta_on_short_step)
+        self.trust_radius = None if trust_radius is None else float(trust_radius)
+        self.trust_radius_min = float(trust_radius_min)
+        self.trust_radius_max = float(trust_radius_max)
         self.last_log: list[dict] = []
 
     # ------------------------------------------------------------------ helpers
@@ -629,6 +637,12 @@ class SqpOsqpBackend(Backend):
         s_c = max(s_max, float(np.abs(lam_x).sum()) / max(n, 1)) / s_max
         overall = max(dual_inf / s_d, primal, c / s_c)
         return overall, primal, dual_inf, c
+
+    @staticmethod
+    def _drop_box(y_x, box_lo, box_up):
+        y_x = y_x.copy()
+        y_x[(box_up & (y_x > 0)) | (box_lo & (y_x < 0))] = 0.0
+        return y_x
 
     @staticmethod
     def _project_multipliers(lam, lo, hi):
@@ -726,6 +740,7 @@ class SqpOsqpBackend(Backend):
         composite_mode = False  # linearisation was infeasible: skip the plain QP
         rho_lm = self.restoration_prox
         delta_used = 0.0
+        tr = self.trust_radius  # None: no trust region
         status, message = None, ""
 
         te = time.perf_counter()
@@ -810,6 +825,11 @@ class SqpOsqpBackend(Backend):
                    "max_iter": self.qp_max_iter}
             lo_g, up_g = lbg - g, ubg - g
             lo_x, up_x = lbx - x, ubx - x
+            if tr is not None:  # box trust region on the (bounded) variables
+                lo_x = np.maximum(lo_x, -tr)
+                up_x = np.minimum(up_x, tr)
+                lo_x[model.fixed] = up_x[model.fixed] = 0.0
+                box_lo, box_up = lo_x > lbx - x, up_x < ubx - x
             viol_g = self._viol(g, lbg, ubg)
             viol1 = float(viol_g.sum())
             qp_it, qp_t = 0, 0.0
@@ -972,6 +992,8 @@ class SqpOsqpBackend(Backend):
             d = qres.d
             jd = sp.csc_matrix((jnz, model.J_indices, model.J_indptr), shape=(m, n)) @ d
             y_g, y_x = self._unaugment(model, qres, jd, rhs_used, mu_used)
+            if tr is not None:  # a trust-region face is no bound of the NLP
+                y_x = self._drop_box(y_x, box_lo, box_up)
             # ---- merit penalty update (Byrd-Nocedal-Waltz)
             lin1 = float(self._viol(g + jd, lbg, ubg).sum())
             P = sp.csc_matrix((Px, model.P_indices, model.P_indptr), shape=(n, n))
@@ -1028,6 +1050,8 @@ class SqpOsqpBackend(Backend):
                                     jds = Jfull_s @ d
                                     y_g, y_x = self._unaugment(model, qs, jds, lbg - corr,
                                                                mu_used)
+                                    if tr is not None:
+                                        y_x = self._drop_box(y_x, box_lo, box_up)
                                     xt = xs
                                     accepted = True
                                     soc_used = True
@@ -1047,6 +1071,15 @@ class SqpOsqpBackend(Backend):
                            f"directional derivative {dphi:.2e})")
                 break
 
+            # ---- trust radius: the accepted step length after a short step, doubled
+            # after a full step that reached the box
+            if tr is not None:
+                dmax = float(np.abs(xt - x).max(initial=0.0))
+                if alpha >= 1.0 and not soc_used:
+                    if dmax >= 0.5 * tr:
+                        tr = min(self.trust_radius_max, 2.0 * tr)
+                elif alpha < 1.0:
+                    tr = max(self.trust_radius_min, dmax)
             # ---- regularisation update: shrink after full steps, grow after short ones
             if self.convexify_mode == "finsler":
                 sc = max(1.0, float(np.abs(hnz).max(initial=0.0)))
@@ -1054,7 +1087,7 @@ class SqpOsqpBackend(Backend):
                     fin["delta"] = fin["delta"] / self.delta_decrease
                     if fin["delta"] < self.delta_min * sc:
                         fin["delta"] = 0.0
-                elif alpha < 1.0:
+                elif alpha < 1.0 and self.delta_on_short_step:
                     fin["delta"] = max(self.delta_increase * fin["delta"],
                                        self.delta_first * sc)
             # ---- accept

@@ -78,10 +78,11 @@ def build_closed_loop_problem(
     """Build the closed-loop NLP; ``gains=None`` makes the gains unknowns (identification).
 
     ``objective(blocks)`` receives the physical blocks ``q``, ``v``, ``tau_open`` (6 × N),
-    ``tau`` (total), ``gains`` and returns the scalar objective. With ``contact_margin_bw``
-    each leg's vertical load is kept ``margin`` body weights above ``contact_threshold_bw`` at
-    the schedule's contact nodes and as far below it elsewhere, so that events detected from the
-    solution's contact forces reproduce the schedule exactly.
+    ``tau`` (total), ``gains`` and returns the scalar objective; if it has a ``residuals``
+    attribute (same argument, r with objective == sumsqr(r)) the NLP carries them. With
+    ``contact_margin_bw`` each leg's vertical load is kept ``margin`` body weights above
+    ``contact_threshold_bw`` at the schedule's contact nodes and as far below it elsewhere, so
+    that events detected from the solution's contact forces reproduce the schedule exactly.
     """
     nodes = len(time_s)
     h = float(time_s[1] - time_s[0])
@@ -155,8 +156,10 @@ def build_closed_loop_problem(
             lbg.append(np.where(on, contact_threshold_bw + contact_margin_bw, -np.inf))
             ubg.append(np.where(on, np.inf, contact_threshold_bw - contact_margin_bw))
     g_all = ca.vertcat(*g)
+    residuals = getattr(objective, "residuals", None)
     nlp = NLP(x=x, f=f, g=g_all, lbx=lbx, ubx=ubx, x0=x0, lbg=np.concatenate(lbg),
-              ubg=np.concatenate(ubg), name="closed_loop")
+              ubg=np.concatenate(ubg), name="closed_loop",
+              residuals=residuals(blocks) if residuals is not None else None)
     reference_rows = ca.vertcat(*references)
     return ClosedLoopProblem(nlp, variables, ca.Function("torque", [x], [tau]),
                              ca.Function("reference", [x], [reference_rows]), free)

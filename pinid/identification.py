@@ -126,15 +126,73 @@ def tracking_objective(trial: Trial, tracked, torque_weight: float = TORQUE_WEIG
     nodes = len(trial.time_s)
     units = ca.repmat(ca.DM([100.0 if r < 2 else 180.0 / np.pi for r in rows]), 1, nodes)
 
-    def objective(blocks):
+    def terms(blocks):
         error = (blocks["q"][rows, :] - measured) * units
         tau = blocks["tau_open"]
         rate = (tau[:, 2:] - tau[:, 1:-1]) * (trial.sample_rate_hz / 1000.0)  # kN m/s
-        return (TRACKING_WEIGHT * ca.sumsqr(error) / (len(rows) * nodes)
-                + torque_weight * ca.sumsqr(tau) / (6 * nodes)
-                + torque_rate_weight * ca.sumsqr(rate) / (6 * nodes))
+        return ((TRACKING_WEIGHT / (len(rows) * nodes), error),
+                (torque_weight / (6 * nodes), tau),
+                (torque_rate_weight / (6 * nodes), rate))
 
+    def objective(blocks):
+        return sum(weight * ca.sumsqr(term) for weight, term in terms(blocks) if weight)
+
+    def residuals(blocks):
+        """r with objective == sumsqr(r) (enables Gauss-Newton Hessians)."""
+        return ca.vertcat(*[np.sqrt(weight) * ca.vec(term)
+                            for weight, term in terms(blocks) if weight])
+
+    objective.residuals = residuals
     return objective
+
+
+def identification_problem(trial: Trial, model: GaitModel, swing_path: SwingPath,
+                           seed: int = 1, initial_gains: Gains | None = None,
+                           stage0_backend: str | Backend = "ipopt",
+                           gain_bounds: dict | None = None,
+                           state_perturbation_deg: float = 0.5,
+                           tracked: tuple[int, ...] = tuple(LEG_ROWS),
+                           torque_rate_weight: float = 0.0,
+                           torque_weight: float = TORQUE_WEIGHT, homotopy: bool = True):
+    """The closed-loop identification problem (free gains) of one seeded start, as
+    :func:`solve_start` solves it: ``(problem, initial_gains, stage-0 iterations)``.
+
+    Its ``problem.nlp.x0`` is the start the identification solve begins from: with
+    ``homotopy`` the stage-0 solution (every joint open-loop, all nine coordinates tracked,
+    solved with ``stage0_backend``), else the perturbed data; gains at ``initial_gains``
+    (uniform within the bounds from ``seed`` if None). Reproducible for a given trial and
+    seed, so backends can be compared on the same NLP from the same x0.
+    """
+    _check_trial(trial)
+    rng = np.random.default_rng(seed)
+    bounds = {**GAIN_BOUNDS, **(gain_bounds or {})}
+    if initial_gains is None:
+        initial_gains = Gains(**{n: float(rng.uniform(*bounds[n])) for n in GAIN_NAMES})
+    q_guess, v_guess, tau_guess = initial_guess(trial, model, rng, state_perturbation_deg)
+    objective = tracking_objective(trial, tracked, torque_weight, torque_rate_weight)
+    schedule = phase_schedule(trial.time_s, trial.events)
+    iterations = 0
+    if homotopy:
+        # Stage 0: every joint open-loop, tracking all nine coordinates — a dynamically
+        # consistent motion close to the data, from which the closed-loop solve starts
+        # (from raw data its first Newton steps otherwise wander into poor local minima).
+        open_loop = dataclasses.replace(
+            schedule, swings=(),
+            swinging={side: np.zeros_like(f) for side, f in schedule.swinging.items()})
+        first_problem = build_closed_loop_problem(
+            model, trial.time_s, trial.belt_speed_mps, open_loop, swing_path,
+            tracking_objective(trial, tuple(range(9)), torque_weight, torque_rate_weight),
+            q_guess, v_guess, tau_guess, gains=initial_gains)
+        first = get_backend(stage0_backend).solve(first_problem.nlp)
+        iterations += first.iterations
+        if first.status.value in ("converged", "iteration_limit"):
+            staged = first_problem.unpack(first.x)
+            q_guess, v_guess, tau_guess = staged["q"], staged["v"], staged["tau_total"]
+    problem = build_closed_loop_problem(
+        model, trial.time_s, trial.belt_speed_mps, schedule, swing_path, objective,
+        q_guess, v_guess, tau_guess, gains=None, gain_guess=initial_gains,
+        gain_bounds=bounds)
+    return problem, initial_gains, iterations
 
 
 def solve_start(trial: Trial, model: GaitModel, backend: Backend, swing_path: SwingPath,
@@ -145,37 +203,16 @@ def solve_start(trial: Trial, model: GaitModel, backend: Backend, swing_path: Sw
                 torque_weight: float = TORQUE_WEIGHT, homotopy: bool = True) -> StartResult:
     """One identification solve from a seeded random start; never raises on solver failure."""
     _check_trial(trial)
-    rng = np.random.default_rng(seed)
-    bounds = {**GAIN_BOUNDS, **(gain_bounds or {})}
-    if initial_gains is None:
+    given = initial_gains
+    if initial_gains is None:  # the draw identification_problem makes from the same seed
+        rng = np.random.default_rng(seed)
+        bounds = {**GAIN_BOUNDS, **(gain_bounds or {})}
         initial_gains = Gains(**{n: float(rng.uniform(*bounds[n])) for n in GAIN_NAMES})
-    q_guess, v_guess, tau_guess = initial_guess(trial, model, rng, state_perturbation_deg)
-    objective = tracking_objective(trial, tracked, torque_weight, torque_rate_weight)
-
-    schedule = phase_schedule(trial.time_s, trial.events)
     start = time.perf_counter()
-    iterations = 0
     try:
-        if homotopy:
-            # Stage 0: every joint open-loop, tracking all nine coordinates — a dynamically
-            # consistent motion close to the data, from which the closed-loop solve starts
-            # (from raw data its first Newton steps otherwise wander into poor local minima).
-            open_loop = dataclasses.replace(
-                schedule, swings=(),
-                swinging={side: np.zeros_like(f) for side, f in schedule.swinging.items()})
-            first_problem = build_closed_loop_problem(
-                model, trial.time_s, trial.belt_speed_mps, open_loop, swing_path,
-                tracking_objective(trial, tuple(range(9)), torque_weight, torque_rate_weight),
-                q_guess, v_guess, tau_guess, gains=initial_gains)
-            first = backend.solve(first_problem.nlp)
-            iterations += first.iterations
-            if first.status.value in ("converged", "iteration_limit"):
-                staged = first_problem.unpack(first.x)
-                q_guess, v_guess, tau_guess = staged["q"], staged["v"], staged["tau_total"]
-        problem = build_closed_loop_problem(
-            model, trial.time_s, trial.belt_speed_mps, schedule, swing_path, objective,
-            q_guess, v_guess, tau_guess, gains=None, gain_guess=initial_gains,
-            gain_bounds=bounds)
+        problem, initial_gains, iterations = identification_problem(
+            trial, model, swing_path, seed, given, backend, gain_bounds,
+            state_perturbation_deg, tracked, torque_rate_weight, torque_weight, homotopy)
         result = backend.solve(problem.nlp)
     except Exception as error:  # noqa: BLE001 - a failed start is recorded, never fatal
         return StartResult(seed, "failed", float("nan"), {}, initial_gains.to_dict(),

@@ -1,0 +1,104 @@
+"""A reproducible gait identification NLP for comparing backends (bench and tests share it).
+
+The problem is what :func:`pinid.identification.solve_start` solves after its stage 0: the
+closed-loop collocation with the six gains free, on a synthetic trial of the reference body
+(1.80 m, 75 kg, 1.2 m/s, seed 1), from x0 = the IPOPT stage-0 solution with the gains at a
+fixed start 30-50 % off the truth. Every backend then solves the same NLP from the same x0.
+
+The 10-s synthetic trial takes about two minutes to make; it is cached as JSON in
+``$PINID_BENCH_CACHE`` (default ``$TMPDIR/pinid-bench``, i.e. ``/tmp/pinid-bench``). Shorter
+problems crop the first seconds of that trial.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .anthropometry import Participant
+from .controller import Gains
+from .identification import identification_problem
+from .model import GaitModel
+from .swing_path import SwingPath
+from .trial import GaitEvents, Trial, load_trial, save_trial
+from .urdf import write_urdf
+
+PARTICIPANT = Participant(1.80, 75.0, "S1")
+SPEED_MPS = 1.2
+DURATION_S = 10.0
+SEED = 1
+# A start 30-50 % off the synthetic truth (P1 0.7, P2 0.85, Kp/Kd hip 1200/150, knee 800/120).
+START_GAINS = Gains(P1=1.05, P2=0.425, Kp_hip=1800.0, Kd_hip=105.0, Kp_knee=560.0,
+                    Kd_knee=168.0)
+
+_CACHE: dict = {}
+
+
+def cache_dir() -> Path:
+    folder = os.environ.get("PINID_BENCH_CACHE") or Path(tempfile.gettempdir()) / "pinid-bench"
+    path = Path(folder)
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def reference_model() -> GaitModel:
+    if "model" not in _CACHE:
+        _CACHE["model"] = GaitModel.from_urdf(write_urdf(PARTICIPANT, cache_dir() / "S1.urdf"))
+    return _CACHE["model"]
+
+
+def reference_trial(progress: bool = False) -> Trial:
+    """The 10-s synthetic trial (made once, then read from the cache folder)."""
+    if "trial" in _CACHE:
+        return _CACHE["trial"]
+    path = cache_dir() / f"synthetic_S1_{SPEED_MPS:.1f}mps_{DURATION_S:.0f}s_seed{SEED}.json"
+    if path.exists():
+        trial = load_trial(path)
+    else:
+        from .synthetic import make_synthetic_trial
+
+        if progress:
+            print(f"making the {DURATION_S:.0f}-s synthetic trial (cached in {path}) ...",
+                  flush=True)
+        trial = make_synthetic_trial(reference_model(), PARTICIPANT, SPEED_MPS, DURATION_S,
+                                     seed=SEED, progress=progress).trial
+        save_trial(trial, path)
+    _CACHE["trial"] = trial
+    return trial
+
+
+def crop_trial(trial: Trial, seconds: float) -> Trial:
+    """The first ``seconds`` of ``trial`` (nodes and gait events inside that window)."""
+    end = trial.time_s[0] + seconds + 1e-9
+    keep = trial.time_s <= end
+    events = {side: GaitEvents(e.heel_strike_s[e.heel_strike_s <= end],
+                               e.toe_off_s[e.toe_off_s <= end])
+              for side, e in trial.events.items()}
+    return dataclasses.replace(trial, time_s=trial.time_s[keep], q=trial.q[keep],
+                               belt_speed_mps=trial.belt_speed_mps[keep], events=events,
+                               name=f"{trial.name}_{seconds:g}s")
+
+
+def identification_benchmark(seconds: float = DURATION_S, progress: bool = False):
+    """The closed-loop identification problem (free gains) on the first ``seconds`` of the
+    reference trial; cached per duration. Returns a ClosedLoopProblem (``.nlp`` has x0)."""
+    key = ("problem", float(seconds))
+    if key not in _CACHE:
+        trial = reference_trial(progress)
+        if seconds < trial.duration_s - 1e-9:
+            trial = crop_trial(trial, seconds)
+        path = SwingPath.from_dict(trial.truth["swing_path"])
+        problem, _, _ = identification_problem(trial, reference_model(), path, seed=SEED,
+                                               initial_gains=START_GAINS,
+                                               stage0_backend="ipopt")
+        _CACHE[key] = problem
+    return _CACHE[key]
+
+
+def gains_of(problem, x) -> np.ndarray:
+    """The six gains (physical units) of a solution ``x`` of ``problem``."""
+    return np.asarray(problem.unpack(x)["gains"], float).ravel()
