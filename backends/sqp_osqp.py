@@ -52,7 +52,8 @@ _SOLVED = "solved"
 class _Model:
     """CasADi functions and sparsity structures for one NLP (built once, cached)."""
 
-    def __init__(self, nlp: NLP, hessian: str, expand: bool, eig_block_max: int):
+    def __init__(self, nlp: NLP, hessian: str, expand: bool, eig_block_max: int,
+                 with_gn: bool = False):
         kind = nlp.symbolic_type
         x = nlp.x
         p = nlp.p if nlp.p is not None else kind.sym("p", 0)
@@ -74,6 +75,10 @@ class _Model:
 
         self.fun_fg = mk("fg", [x, p], [f, g])
         self.fun_all = mk("fgj", [x, p], [f, grad, g, jac])
+        self.fun_gn = None
+        if with_gn:  # Gauss-Newton Hessian beside the exact one (hessian="gn-exact")
+            jr = ca.jacobian(nlp.residuals, x)
+            self.fun_gn = mk("hess_gn", [x, p], [ca.triu(2 * ca.mtimes(jr.T, jr))])
         if hessian == "gauss-newton":
             r = nlp.residuals
             jr = ca.jacobian(r, x)
@@ -96,12 +101,9 @@ class _Model:
                 je = jac[self.eq_rows.tolist(), :]
                 self.fun_jtj = mk("jtj", [x, p], [ca.triu(ca.mtimes(je.T, je))])
                 aug = aug + ca.mtimes(je.T, je)
-            if self.fixed.size:
-                dfix = np.zeros(n)
-                dfix[self.fixed] = 1.0
-                aug = aug + ca.diag(kind(dfix))
-            pfull = hfull + mu * aug + dl * kind.eye(n)
-            pfull = ca.Function(f"{nlp.name}_pfull", [x, p, lam, mu, dl], [pfull])
+            wd = kind.sym("w", n)  # diagonal augmentation (fixed and active-bound variables)
+            pfull = hfull + mu * aug + ca.diag(wd) + dl * kind.eye(n)
+            pfull = ca.Function(f"{nlp.name}_pfull", [x, p, lam, mu, dl, wd], [pfull])
             if expand and kind is ca.MX:
                 try:
                     pfull = pfull.expand()
@@ -204,6 +206,13 @@ class _Model:
         self.h_shift_pos = pos(h_rows[h_shift], h_cols[h_shift])
         self.nnz_p = nnz_p
         self.nnz_h = nnz_h
+        self.gn_pos = None
+        if self.fun_gn is not None:
+            gs = self.fun_gn.sparsity_out(0)
+            g_cols = np.repeat(np.arange(n), np.diff(np.asarray(gs.colind())))
+            self.gn_pos = pos(np.asarray(gs.row(), dtype=np.int64), g_cols)
+            if np.any(self.gn_pos < 0):
+                raise ValueError("Gauss-Newton Hessian pattern not inside the Lagrangian's")
         self.n_components = n_comp
         self.max_block = max((V.shape[1] for V, *_ in self.eig_groups), default=0)
 
@@ -219,30 +228,37 @@ class _Model:
     def hess(self, x, lam_g):
         return self.fun_hess(x, self.p_value, lam_g)[0]
 
+    def hess_gn(self, x):
+        return self.fun_gn(x, self.p_value)[0]
+
     def jtj(self, x):
         return self.fun_jtj(x, self.p_value)[0]
 
-    def finsler(self, hnz, jtjnz, mu: float, delta: float) -> np.ndarray:
-        """P = H + delta I + mu (J_E'J_E + sum_fixed e_i e_i'): same QP solution on the
-        equality-feasible set (with q shifted), convex iff the reduced Hessian is."""
+    def finsler(self, hnz, jtjnz, mu: float, delta: float, dset=None) -> np.ndarray:
+        """P = H + delta I + mu (J_E'J_E + sum_{i in dset} e_i e_i'): same QP solution on the
+        equality-feasible set (with q shifted), convex iff the reduced Hessian is.  dset:
+        fixed variables and variables on an active bound (default: fixed only)."""
+        dset = self.fixed if dset is None else dset
         Px = np.zeros(self.nnz_p)
         Px[self.h_all_pos] += hnz
         if mu and jtjnz is not None:
             Px[self.jtj_pos] += mu * jtjnz
-        if mu and self.fixed.size:
-            Px[self.P_diag_pos[self.fixed]] += mu
+        if mu and dset.size:
+            Px[self.P_diag_pos[dset]] += mu
         if delta:
             Px[self.P_diag_pos] += delta
         return Px
 
-    def psd_checker(self, x, lam_g):
-        """Closure testing H(x, lam_g) + delta I + mu (J_E'J_E + fixed) > 0 by the inertia of
+    def psd_checker(self, x, lam_g, dset=None):
+        """Closure testing H(x, lam_g) + delta I + mu (J_E'J_E + dset) > 0 by the inertia of
         a sparse LDL' (CasADi 'ldl'); arguments are converted to DM once."""
         xd, pd, ld = ca.DM(x), ca.DM(self.p_value), ca.DM(lam_g)
+        ind = np.zeros(self.n)
+        ind[self.fixed if dset is None else dset] = 1.0
         L = self._ldl
 
         def check(mu: float, delta: float) -> bool:
-            Pd = self.fun_pfull(xd, pd, ld, mu, delta)
+            Pd = self.fun_pfull(xd, pd, ld, mu, delta, ca.DM(mu * ind))
             try:
                 L.nfact(Pd)
                 return int(L.neig(Pd)) == 0 and int(L.rank(Pd)) == self.n
@@ -333,7 +349,10 @@ def _model(nlp: NLP, hessian: str, expand: bool, eig_block_max: int) -> _Model:
     per = _MODELS.setdefault(nlp, {})
     key = (hessian, expand, eig_block_max)
     if key not in per:
-        per[key] = _Model(nlp, hessian, expand, eig_block_max)
+        if hessian == "gn-exact":
+            per[key] = _Model(nlp, "exact", expand, eig_block_max, with_gn=True)
+        else:
+            per[key] = _Model(nlp, hessian, expand, eig_block_max)
     return per[key]
 
 
@@ -456,7 +475,15 @@ class SqpOsqpBackend(Backend):
     tol, constr_viol_tol, dual_inf_tol, compl_inf_tol : KKT tolerances, IPOPT meaning
         (overall scaled error <= tol, unscaled primal/dual/complementarity each below its own).
     max_iter : SQP iterations.  hessian : ``"exact"`` (convexified Lagrangian Hessian) or
-        ``"gauss-newton"`` (needs ``nlp.residuals``) or ``"auto"`` (Gauss-Newton if residuals).
+        ``"gauss-newton"`` (needs ``nlp.residuals``) or ``"auto"`` (Gauss-Newton if residuals)
+        or ``"gn-exact"`` (Gauss-Newton until ``gn_switch_iters`` steps in a row are shorter
+        than ``gn_switch_alpha``, a GN line search fails or the KKT error is below
+        ``gn_switch_kkt``; then the exact Hessian).
+    finsler_active_bounds : add variables held on a bound by their multiplier to the Finsler
+        augmentation (their QP step is 0, so only convexity changes).
+    trust_radius : optional box trust region |d_i| <= radius on the bounded variables
+        (``trust_radius_min``/``_max``); None (default) = line search only.
+    delta_on_short_step : grow the regularisation delta after short steps (default).
     convexify : ``"abs"`` (flip negative eigenvalues) or ``"clip"`` (raise them to a floor),
         applied per connected block of the Hessian sparsity graph of size <= eig_block_max;
         larger blocks get a diagonal shift by their smallest eigenvalue.
@@ -521,11 +548,16 @@ class SqpOsqpBackend(Backend):
         delta_init: float = 1e-3,
         delta_on_short_step: bool = True,
         trust_radius: float | None = None,
+        finsler_active_bounds: bool = True,
+        gn_switch_alpha: float = 0.1,
+        gn_switch_iters: int = 3,
+        gn_switch_kkt: float = 0.0,
         trust_radius_min: float = 1e-6,
         trust_radius_max: float = 1e3,
     ):
-        if hessian not in ("exact", "gauss-newton", "auto"):
-            raise ValueError(f"hessian must be 'exact', 'gauss-newton' or 'auto', got {hessian!r}")
+        if hessian not in ("exact", "gauss-newton", "auto", "gn-exact"):
+            raise ValueError("hessian must be 'exact', 'gauss-newton', 'gn-exact' or 'auto', "
+                             f"got {hessian!r}")
         if convexify not in ("finsler", "abs", "clip", "none"):
             raise ValueError(f"convexify must be 'abs' or 'clip', got {convexify!r}")
         self.tol = float(tol)
@@ -591,6 +623,10 @@ class SqpOsqpBackend(Backend):
         self.delta_init = float(delta_init)
         self.delta_on_short_step = bool(delta_on_short_step)
         self.trust_radius = None if trust_radius is None else float(trust_radius)
+        self.finsler_active_bounds = bool(finsler_active_bounds)
+        self.gn_switch_alpha = float(gn_switch_alpha)
+        self.gn_switch_iters = int(gn_switch_iters)
+        self.gn_switch_kkt = float(gn_switch_kkt)
         self.trust_radius_min = float(trust_radius_min)
         self.trust_radius_max = float(trust_radius_max)
         self.last_log: list[dict] = []
@@ -599,8 +635,8 @@ class SqpOsqpBackend(Backend):
     def _hessian_mode(self, nlp: NLP) -> str:
         if self.hessian == "auto":
             return "gauss-newton" if nlp.residuals is not None else "exact"
-        if self.hessian == "gauss-newton" and nlp.residuals is None:
-            raise ValueError("hessian='gauss-newton' needs nlp.residuals")
+        if self.hessian in ("gauss-newton", "gn-exact") and nlp.residuals is None:
+            raise ValueError(f"hessian={self.hessian!r} needs nlp.residuals")
         return self.hessian
 
     @staticmethod
@@ -652,30 +688,33 @@ class SqpOsqpBackend(Backend):
         return lam
 
     @staticmethod
-    def _unaugment(model, qres, jd, rhs, mu):
-        """Multipliers of the un-augmented QP: with P = H + mu J_E'J_E (+ mu on fixed
-        variables) and q shifted, H d + grad f + J'(y + mu (J_E d - b_E)) = 0 exactly."""
+    def _unaugment(model, qres, jd, rhs, mu, dset=None):
+        """Multipliers of the un-augmented QP: with P = H + mu J_E'J_E (+ mu on fixed and
+        active-bound variables, whose step target is 0) and q shifted,
+        H d + grad f + J'(y + mu (J_E d - b_E)) + (y_x + mu d_D) = 0 exactly."""
         y_g, y_x = qres.y_g, qres.y_x
+        dset = model.fixed if dset is None else dset
         if mu:
             y_g = y_g.copy()
             y_x = y_x.copy()
             e = model.eq_rows
             y_g[e] += mu * (jd[e] - rhs[e])
-            y_x[model.fixed] += mu * qres.d[model.fixed]
+            y_x[dset] += mu * qres.d[dset]
         return y_g, y_x
 
-    def _finsler(self, model, x, lam_g, hnz, st):
+    def _finsler(self, model, x, lam_g, hnz, st, dset=None):
         """P = H + delta I + mu (J_E'J_E + fixed) made PSD with the smallest tried mu; the
         regularisation delta (inertia-correction style) grows until that succeeds.
         Returns (Px or None, mu, delta, n_factorisations)."""
         jtjnz = model.jtj(x) if model.fun_jtj is not None else None
-        has_aug = jtjnz is not None or model.fixed.size > 0
+        dset = model.fixed if dset is None else dset
+        has_aug = jtjnz is not None or dset.size > 0
         scale = max(1.0, float(np.abs(hnz).max(initial=0.0)))
         eps = self.eig_floor * scale
         mu_hi = self.mu_max * scale
         delta = st["delta"]
         n_fact = 0
-        check = model.psd_checker(x, lam_g)
+        check = model.psd_checker(x, lam_g, dset)
         for _ in range(self.max_delta_trials):
             if has_aug:
                 mu = max(st["mu"], self.mu_init * scale) if st["mu"] > 0 else 0.0
@@ -692,7 +731,7 @@ class SqpOsqpBackend(Backend):
                 n_fact += 1
                 if check(mu, delta + self.hess_reg + eps):
                     st["mu"], st["delta"] = mu, delta
-                    Px = model.finsler(hnz, jtjnz, mu, delta + self.hess_reg)
+                    Px = model.finsler(hnz, jtjnz, mu, delta + self.hess_reg, dset)
                     return Px, mu, delta, n_fact
             delta = max(self.delta_first * scale, self.delta_inertia_factor * delta)
         return None, 0.0, delta, n_fact
@@ -741,6 +780,10 @@ class SqpOsqpBackend(Backend):
         rho_lm = self.restoration_prox
         delta_used = 0.0
         tr = self.trust_radius  # None: no trust region
+        eps_cap = np.inf  # QP accuracy cap, lowered when an inexact step is rejected
+        gn_phase = model.fun_gn is not None  # "gn-exact": Gauss-Newton until it stalls
+        gn_short = 0
+        prof["gn_iters"] = 0
         status, message = None, ""
 
         te = time.perf_counter()
@@ -787,16 +830,32 @@ class SqpOsqpBackend(Backend):
                 break
 
             # ---- Hessian, convexified
+            if gn_phase and err <= self.gn_switch_kkt:
+                gn_phase = False
             th = time.perf_counter()
-            hnz = model.hess(x, lam_g)
+            hnz = model.hess_gn(x) if gn_phase else model.hess(x, lam_g)
             prof["hess"] += time.perf_counter() - th
             if not np.isfinite(hnz).all():
                 status, message = Status.FAILED, f"NaN/Inf in the Hessian at iteration {it}"
                 break
             tc = time.perf_counter()
             mu_used = 0.0
-            if self.convexify_mode == "finsler" and model.hessian == "exact":
-                Px, mu_used, delta_used, n_mod = self._finsler(model, x, lam_g, hnz, fin)
+            dset = model.fixed
+            if self.finsler_active_bounds:
+                # variables on a bound whose multiplier holds them there: their step is 0
+                # in the QP solution, so mu d_i^2/2 changes nothing there but convexity
+                on = ((x <= lbx) & (lam_x < 0)) | ((x >= ubx) & (lam_x > 0))
+                dset = np.union1d(model.fixed, np.flatnonzero(on))
+            if gn_phase:  # PSD by construction
+                Px = np.zeros(model.nnz_p)
+                Px[model.gn_pos] = hnz
+                if self.hess_reg:
+                    Px[model.P_diag_pos] += self.hess_reg
+                n_mod, delta_used = 0, 0.0
+                prof["gn_iters"] += 1
+            elif self.convexify_mode == "finsler" and model.hessian == "exact":
+                Px, mu_used, delta_used, n_mod = self._finsler(model, x, lam_g, hnz, fin,
+                                                               dset)
                 if Px is None:  # no convex model found: eigenvalue modification
                     Px, n_mod = model.convexify(hnz, "abs", self.eig_floor, self.hess_reg)
                     mu_used = 0.0
@@ -820,6 +879,7 @@ class SqpOsqpBackend(Backend):
 
             # ---- QP
             eps = float(np.clip(self.qp_eps_factor * err, self.qp_eps_min, self.qp_eps_max))
+            eps = max(min(eps, eps_cap), self.qp_eps_min)
             upd = {"eps_abs": eps, "eps_rel": eps,
                    "polishing": bool(err < self.polish_below and qp.nrows > 0),
                    "max_iter": self.qp_max_iter}
@@ -991,7 +1051,7 @@ class SqpOsqpBackend(Backend):
 
             d = qres.d
             jd = sp.csc_matrix((jnz, model.J_indices, model.J_indptr), shape=(m, n)) @ d
-            y_g, y_x = self._unaugment(model, qres, jd, rhs_used, mu_used)
+            y_g, y_x = self._unaugment(model, qres, jd, rhs_used, mu_used, dset)
             if tr is not None:  # a trust-region face is no bound of the NLP
                 y_x = self._drop_box(y_x, box_lo, box_up)
             # ---- merit penalty update (Byrd-Nocedal-Waltz)
@@ -1000,7 +1060,7 @@ class SqpOsqpBackend(Backend):
             dPd = float(d @ (P @ d) + d @ (sp.triu(P, 1) @ d))
             if mu_used:  # curvature of H itself, without the (solution-neutral) augmentation
                 dPd -= mu_used * (float(jd[model.eq_rows] @ jd[model.eq_rows])
-                                  + float(d[model.fixed] @ d[model.fixed]))
+                                  + float(d[dset] @ d[dset]))
             dPd = max(dPd, 0.0)
             gd = float(gf @ d)
             nu = max(nu, 1.1 * float(np.abs(y_g).max(initial=0.0)))
@@ -1049,7 +1109,7 @@ class SqpOsqpBackend(Backend):
                                     d = qs.d
                                     jds = Jfull_s @ d
                                     y_g, y_x = self._unaugment(model, qs, jds, lbg - corr,
-                                                               mu_used)
+                                                               mu_used, dset)
                                     if tr is not None:
                                         y_x = self._drop_box(y_x, box_lo, box_up)
                                     xt = xs
@@ -1058,6 +1118,32 @@ class SqpOsqpBackend(Backend):
                                     break
                 alpha *= self.backtrack
             prof["line_search"] += time.perf_counter() - tl
+            if not accepted and gn_phase:  # Gauss-Newton direction useless: exact Hessian
+                gn_phase = False
+                it += 1
+                log.append(dict(iter=it, objective=f, inf_pr=pr, inf_du=du, kkt=err,
+                                alpha=0.0, nu=nu, qp_iters=qp_it, qp_time=qp_t,
+                                qp_status=qres.status, relaxed=False, soc=False,
+                                hess_mod=0, mu=0.0, polish=qres.polish, trace=trace,
+                                delta=0.0, trust_radius=tr, qp_eps=eps))
+                continue
+            if not accepted and eps > self.qp_eps_min * (1 + 1e-9) and not relaxed:
+                # an inexact QP step need not descend: keep x, take the QP's multipliers
+                # and solve the next QP 100x more accurately
+                eps_cap = eps * 1e-2
+                lam_g, lam_x = y_g, y_x
+                ws_x, ws_y = None, np.concatenate([y_g, y_x[bounded]])
+                it += 1
+                log.append(dict(iter=it, objective=f, inf_pr=pr, inf_du=du, kkt=err,
+                                alpha=0.0, nu=nu, qp_iters=qp_it, qp_time=qp_t,
+                                qp_status=qres.status, relaxed=False, soc=False,
+                                hess_mod=n_mod, mu=mu_used, polish=qres.polish, trace=trace,
+                                delta=delta_used, trust_radius=tr, qp_eps=eps))
+                if self.verbose:
+                    print(f"{it:5d} {f:16.9e} {pr:9.2e} {du:9.2e} {err:9.2e} {0.0:6.1e} "
+                          f"{nu:7.1e} {qp_it:6d} {1e3 * qp_t:7.1f}  {qres.status} "
+                          f"(step rejected, QP eps -> {eps_cap:.0e})")
+                continue
             if not accepted:
                 if acceptable:
                     status = Status.CONVERGED
@@ -1075,13 +1161,18 @@ class SqpOsqpBackend(Backend):
             # after a full step that reached the box
             if tr is not None:
                 dmax = float(np.abs(xt - x).max(initial=0.0))
-                if alpha >= 1.0 and not soc_used:
+                if alpha >= 1.0:
                     if dmax >= 0.5 * tr:
                         tr = min(self.trust_radius_max, 2.0 * tr)
                 elif alpha < 1.0:
                     tr = max(self.trust_radius_min, dmax)
+            # ---- Gauss-Newton phase ends after gn_switch_iters short steps in a row
+            if gn_phase:
+                gn_short = gn_short + 1 if alpha < self.gn_switch_alpha else 0
+                if gn_short >= self.gn_switch_iters:
+                    gn_phase = False
             # ---- regularisation update: shrink after full steps, grow after short ones
-            if self.convexify_mode == "finsler":
+            elif self.convexify_mode == "finsler":
                 sc = max(1.0, float(np.abs(hnz).max(initial=0.0)))
                 if alpha >= 1.0 and not (soc_used and self.soc_keeps_delta):
                     fin["delta"] = fin["delta"] / self.delta_decrease
@@ -1107,7 +1198,7 @@ class SqpOsqpBackend(Backend):
                        nu=nu, qp_iters=qp_it, qp_time=qp_t, qp_status=qres.status,
                        relaxed=relaxed, soc=soc_used, hess_mod=n_mod, mu=mu_used,
                        polish=qres.polish, trace=trace,
-                       delta=delta_used)
+                       delta=delta_used, trust_radius=tr)
             log.append(row)
             if self.verbose:
                 flag = ("R" if relaxed else "") + ("S" if soc_used else "")

@@ -1,10 +1,15 @@
 """Benchmark every available backend on a set of NLPs.
 
-    PYTHONPATH=. python bench/backends.py                 # cart-pole N = 100, 400, 1000
-    PYTHONPATH=. python bench/backends.py --nodes 100 400 --backends ipopt sqp-osqp
+    PYTHONPATH=. python bench/backends.py                 # cart-pole N = 100, 400, 1000 and
+                                                          # the 10-s gait identification
+    PYTHONPATH=. python bench/backends.py --problems cartpole --nodes 100 400
+    PYTHONPATH=. python bench/backends.py --problems gait-id --nodes 2 10
 
-Problems are registered in ``PROBLEMS`` as ``name -> (callable(size) -> NLP, default sizes)``;
-the main branch adds its gait identification problem with :func:`register_problem`.
+Problems are registered in ``PROBLEMS`` as ``name -> (callable(size) -> NLP, default sizes)``
+with :func:`register_problem`.  ``cartpole``: size = nodes.  ``gait-id``: size = trial
+seconds (50 nodes per second; 10 s = 501 nodes), the closed-loop identification NLP of
+:mod:`pinid.benchmark` (free gains, x0 = IPOPT stage-0 solution with fixed start gains); its
+synthetic trial is made once (about two minutes) and cached in ``$PINID_BENCH_CACHE``.
 Each (problem, size, backend) is solved once to build/cache the solver, then timed over
 ``--repeat`` solves (best wall time is reported; the first, cold, solve is shown too).
 """
@@ -12,6 +17,7 @@ Each (problem, size, backend) is solved once to build/cache the solver, then tim
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -31,6 +37,15 @@ def register_problem(name: str, make: Callable[[int], NLP], sizes: Sequence[int]
 
 
 register_problem("cartpole", lambda N: P.cartpole_swingup(N).nlp, (100, 400, 1000))
+
+
+def _identification(seconds: int) -> NLP:
+    from pinid.benchmark import identification_benchmark
+
+    return identification_benchmark(float(seconds), progress=True).nlp
+
+
+register_problem("gait-id", _identification, (10,))
 
 
 def run(problems, backends, repeat=1, sizes=None, options=None):
@@ -59,23 +74,28 @@ def run(problems, backends, repeat=1, sizes=None, options=None):
                                  time=best.wall_time_s, cold=cold, objective=best.objective,
                                  viol=best.constraint_violation, profile=prof,
                                  ratio=None))
+            ref_f = next((r["objective"] for r in rows if r["problem"] == pname
+                          and r["size"] == size and r["backend"] == "ipopt"), None)
             for r in rows:
                 if r["problem"] == pname and r["size"] == size and ref_time:
                     r["ratio"] = r["time"] / ref_time
+                if r["problem"] == pname and r["size"] == size and ref_f:
+                    r["rel_f"] = abs(r["objective"] - ref_f) / abs(ref_f)
     return rows
 
 
 def print_table(rows):
     hdr = (f"{'problem':10s} {'N':>5s} {'n':>6s} {'m':>6s} {'backend':10s} {'status':16s} "
            f"{'iter':>5s} {'time[s]':>9s} {'cold[s]':>9s} {'objective':>18s} {'viol':>8s} "
-           f"{'x ipopt':>8s}")
+           f"{'x ipopt':>8s} {'rel f':>8s}")
     print(hdr)
     print("-" * len(hdr))
     for r in rows:
         ratio = f"{r['ratio']:8.2f}" if r["ratio"] is not None else f"{'-':>8s}"
-        print(f"{r['problem']:10s} {r['size']:5d} {r['n']:6d} {r['m']:6d} {r['backend']:10s} "
-              f"{r['status']:16s} {r['iters']:5d} {r['time']:9.4f} {r['cold']:9.4f} "
-              f"{r['objective']:18.10f} {r['viol']:8.1e} {ratio}")
+        rel = f"{r['rel_f']:8.1e}" if r.get("rel_f") is not None else f"{'-':>8s}"
+        print(f"{r['problem'][:10]:10s} {r['size']:5d} {r['n']:6d} {r['m']:6d} "
+              f"{r['backend']:10s} {r['status']:16s} {r['iters']:5d} {r['time']:9.4f} "
+              f"{r['cold']:9.4f} {r['objective']:18.10f} {r['viol']:8.1e} {ratio} {rel}")
     if any(r["status"].endswith("*") for r in rows):
         print("* converged to the acceptable level only (tol not reached; see Result.message)")
     prof_rows = [r for r in rows if r["profile"]]
@@ -86,7 +106,7 @@ def print_table(rows):
               + f" {'qp_iters':>9s}")
         for r in prof_rows:
             p = r["profile"]
-            print(f"{r['problem']:10s} {r['size']:5d} "
+            print(f"{r['problem'][:10]:10s} {r['size']:5d} "
                   + " ".join(f"{p.get(k, 0.0):11.4f}" for k in keys)
                   + f" {p.get('qp_iters', 0):9d}")
 
@@ -97,9 +117,12 @@ def main(argv=None):
     ap.add_argument("--nodes", "--sizes", nargs="+", type=int, default=None)
     ap.add_argument("--backends", nargs="+", default=available_backends())
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--options", type=json.loads, default={},
+                    help='backend options as JSON, e.g. \'{"sqp-osqp": {"max_iter": 100}}\'')
     args = ap.parse_args(argv)
     backends = sorted(args.backends, key=lambda b: b != "ipopt")  # ipopt first (reference)
-    rows = run(args.problems, backends, repeat=args.repeat, sizes=args.nodes)
+    rows = run(args.problems, backends, repeat=args.repeat, sizes=args.nodes,
+               options=args.options)
     print_table(rows)
     return rows
 
