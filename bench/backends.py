@@ -29,11 +29,15 @@ from backends import NLP, available_backends, get_backend  # noqa: E402
 from backends import problems as P  # noqa: E402
 
 PROBLEMS: dict[str, tuple[Callable[[int], NLP], tuple[int, ...]]] = {}
+PROBLEM_OPTIONS: dict[str, dict[str, dict]] = {}
 
 
-def register_problem(name: str, make: Callable[[int], NLP], sizes: Sequence[int]) -> None:
-    """Add a problem family: ``make(size)`` returns an NLP."""
+def register_problem(name: str, make: Callable[[int], NLP], sizes: Sequence[int],
+                     options: dict[str, dict] | None = None) -> None:
+    """Add a problem family: ``make(size)`` returns an NLP; ``options`` maps backend names
+    to the options used for this family (printed with the table; ``--options`` overrides)."""
     PROBLEMS[name] = (make, tuple(sizes))
+    PROBLEM_OPTIONS[name] = dict(options or {})
 
 
 register_problem("cartpole", lambda N: P.cartpole_swingup(N).nlp, (100, 400, 1000))
@@ -45,7 +49,13 @@ def _identification(seconds: int) -> NLP:
     return identification_benchmark(float(seconds), progress=True).nlp
 
 
-register_problem("gait-id", _identification, (10,))
+def _gait_sqp_options() -> dict:
+    from pinid.benchmark import SQP_OPTIONS
+
+    return dict(SQP_OPTIONS)
+
+
+register_problem("gait-id", _identification, (10,), {"sqp-osqp": _gait_sqp_options()})
 
 
 def run(problems, backends, repeat=1, sizes=None, options=None):
@@ -56,7 +66,9 @@ def run(problems, backends, repeat=1, sizes=None, options=None):
             nlp = make(size)
             ref_time = None
             for bname in backends:
-                b = get_backend(bname, **(options or {}).get(bname, {}))
+                opts = {**PROBLEM_OPTIONS.get(pname, {}).get(bname, {}),
+                        **(options or {}).get(bname, {})}
+                b = get_backend(bname, **opts)
                 t0 = time.perf_counter()
                 res = b.solve(nlp)
                 cold = time.perf_counter() - t0
@@ -124,6 +136,12 @@ def main(argv=None):
     rows = run(args.problems, backends, repeat=args.repeat, sizes=args.nodes,
                options=args.options)
     print_table(rows)
+    for pname in args.problems:
+        for bname in backends:
+            opts = {**PROBLEM_OPTIONS.get(pname, {}).get(bname, {}),
+                    **args.options.get(bname, {})}
+            if opts:
+                print(f"options {pname} {bname}: {json.dumps(opts)}")
     return rows
 
 

@@ -35,6 +35,11 @@ SEED = 1
 START_GAINS = Gains(P1=1.05, P2=0.425, Kp_hip=1800.0, Kd_hip=105.0, Kp_knee=560.0,
                     Kd_knee=168.0)
 
+# sqp-osqp on this NLP: Gauss-Newton steps (the objective is least squares) until they
+# stall, then the exact Hessian; accurate QPs, always polished; a wall-time cap.
+SQP_OPTIONS = {"hessian": "gn-exact", "qp_eps_max": 1e-5, "qp_eps_min": 1e-8,
+               "polish_below": 1e9, "max_wall_time": 900.0}
+
 _CACHE: dict = {}
 
 

@@ -1,10 +1,10 @@
 """sqp-osqp against IPOPT on the gait identification NLP (issue #6).
 
 Fast: the pieces of the shared benchmark problem (start gains, cropping, least-squares
-residuals that enable Gauss-Newton).  Slow: the 10-s identification (501 nodes) from that x0 -- both
-backends, objective within 1e-6 relative, identified gains within 1e-4 relative.  The slow
-comparison is marked xfail while sqp-osqp does not reach IPOPT's optimum there (see the
-reason); it runs in full under ``-m slow`` and reports XPASS once it does.
+residuals that enable Gauss-Newton).  Slow: the 10-s identification (501 nodes) from that
+x0 -- both backends, objective within 1e-6 relative, identified gains within 1e-4 relative.
+The slow comparison is marked xfail while sqp-osqp does not reach IPOPT's optimum there (see
+the reason); it runs in full under ``-m slow`` and reports XPASS once it does.
 """
 
 import casadi as ca
@@ -60,16 +60,16 @@ def _trial(participant, n, rng):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=False, reason=(
-    "not achieved yet: from the stage-0 start sqp-osqp walks into the far nonconvex region "
-    "(objective ~5 on the 2-s problem, IPOPT 0.19) and crawls; on the 10-s problem it "
-    "stops at the iteration/wall limit away from IPOPT's optimum"))
+    "not achieved: from the same x0 sqp-osqp (gn-exact) stops at the acceptable level "
+    "(scaled KKT 8.4e-7) in a different, lower local minimum than IPOPT's (objective "
+    "0.0755 vs 0.1925 on the 10-s problem; gains P1 0.700 vs 0.723, Kd_hip 129 vs 569)"))
 def test_sqp_osqp_reaches_ipopt_optimum_on_10s_identification():
     problem = B.identification_benchmark(10.0)
     nlp = problem.nlp
     assert len(B.reference_trial().time_s) == 501
     ref = get_backend("ipopt").solve(nlp)
     assert ref.converged, ref.message
-    res = get_backend("sqp-osqp", max_wall_time=300.0).solve(nlp)
+    res = get_backend("sqp-osqp", **{**B.SQP_OPTIONS, "max_wall_time": 400.0}).solve(nlp)
     assert res.converged, res.message
     assert res.objective == pytest.approx(ref.objective, rel=1e-6)
     np.testing.assert_allclose(B.gains_of(problem, res.x), B.gains_of(problem, ref.x),
