@@ -30,8 +30,8 @@ GAIN_SCALES = np.array([1.0, 1.0, 1000.0, 100.0, 1000.0, 100.0])
 OPEN_LOOP_TORQUE_BOUND_NM = 1500.0
 
 
-def torque_rate_penalty(tau_open, active: np.ndarray, sample_rate_hz: float):
-    """Sum of squared open-loop torque rates (kN m/s)² between consecutive active nodes.
+def masked_torque_rate(tau_open, active: np.ndarray, sample_rate_hz: float):
+    """Open-loop torque rates (kN m/s, 6 × (N − 2)) between consecutive active nodes, else 0.
 
     ``active`` (6 × N booleans, :meth:`PhaseSchedule.torque_active`) masks the rows that are
     open-loop at both nodes, so the switch to PD control at swing start is not penalised.
@@ -42,7 +42,7 @@ def torque_rate_penalty(tau_open, active: np.ndarray, sample_rate_hz: float):
     # Column 0 does not enter the backward-Euler dynamics, so it is left out.
     both = ca.DM((active[:, 2:] & active[:, 1:-1]).astype(float))
     rate = (tau_open[:, 2:] - tau_open[:, 1:-1]) * (sample_rate_hz / 1000.0)
-    return ca.sumsqr(rate * both)
+    return rate * both
 
 
 def _reference_function(controller: SwingController, side: str) -> ca.Function:
@@ -93,10 +93,11 @@ def build_closed_loop_problem(
     """Build the closed-loop NLP; ``gains=None`` makes the gains unknowns (identification).
 
     ``objective(blocks)`` receives the physical blocks ``q``, ``v``, ``tau_open`` (6 × N),
-    ``tau`` (total), ``gains`` and returns the scalar objective. With ``contact_margin_bw``
-    each leg's vertical load is kept ``margin`` body weights above ``contact_threshold_bw`` at
-    the schedule's contact nodes and as far below it elsewhere, so that events detected from the
-    solution's contact forces reproduce the schedule exactly.
+    ``tau`` (total), ``gains`` and returns the scalar objective; if it has a ``residuals``
+    attribute (same argument, r with objective == sumsqr(r)) the NLP carries them. With
+    ``contact_margin_bw`` each leg's vertical load is kept ``margin`` body weights above
+    ``contact_threshold_bw`` at the schedule's contact nodes and as far below it elsewhere, so
+    that events detected from the solution's contact forces reproduce the schedule exactly.
     """
     nodes = len(time_s)
     h = float(time_s[1] - time_s[0])
@@ -170,8 +171,10 @@ def build_closed_loop_problem(
             lbg.append(np.where(on, contact_threshold_bw + contact_margin_bw, -np.inf))
             ubg.append(np.where(on, np.inf, contact_threshold_bw - contact_margin_bw))
     g_all = ca.vertcat(*g)
+    residuals = getattr(objective, "residuals", None)
     nlp = NLP(x=x, f=f, g=g_all, lbx=lbx, ubx=ubx, x0=x0, lbg=np.concatenate(lbg),
-              ubg=np.concatenate(ubg), name="closed_loop")
+              ubg=np.concatenate(ubg), name="closed_loop",
+              residuals=residuals(blocks) if residuals is not None else None)
     reference_rows = ca.vertcat(*references)
     return ClosedLoopProblem(nlp, variables, ca.Function("torque", [x], [tau]),
                              ca.Function("reference", [x], [reference_rows]), free)

@@ -25,7 +25,7 @@ import numpy as np
 
 from backends import Backend, get_backend
 
-from .closed_loop import build_closed_loop_problem, torque_rate_penalty
+from .closed_loop import build_closed_loop_problem, masked_torque_rate
 from .controller import GAIN_BOUNDS, GAIN_NAMES, Gains
 from .conventions import LEG_JOINTS
 from .errors import InputError
@@ -40,7 +40,8 @@ TRACKING_WEIGHT = 0.99
 TORQUE_WEIGHT = 0.01 * 1e-4
 TORQUE_RATE_WEIGHT = 0.1
 """Weight of the mean squared open-loop torque rate ((kN m/s)²): the smoothness prior that stops
-the free stance torques from fitting measurement noise (see :func:`torque_rate_penalty`)."""
+the free stance torques from fitting measurement noise (see
+:func:`~pinid.closed_loop.masked_torque_rate`)."""
 STAGE0_CUTOFF_HZ = 6.0
 STAGE0_TORQUE_RATE_WEIGHT = 1.0
 SIMILAR_BEST_TOLERANCE = 0.05
@@ -129,36 +130,59 @@ def _check_trial(trial: Trial) -> None:
         raise InputError("time_s", "is not uniformly sampled", "a uniform grid (resample first)")
 
 
-def tracking_objective(trial: Trial, tracked, active: np.ndarray,
+def tracking_objective(trial: Trial, tracked, active: np.ndarray | None = None,
                        torque_weight: float = TORQUE_WEIGHT,
                        torque_rate_weight: float = TORQUE_RATE_WEIGHT):
     """0.99 · mean squared tracking error (deg; pelvis in cm) + torque regularisers.
 
-    ``active`` (6 × N) marks the open-loop torques (see :func:`torque_rate_penalty`).
+    ``active`` (6 × N, default all) marks the open-loop torques (see
+    :func:`~pinid.closed_loop.masked_torque_rate`). The returned objective carries
+    ``residuals(blocks)``, r with objective == sumsqr(r), for Gauss–Newton Hessians.
     """
     rows = list(tracked)
     measured = ca.DM(trial.q.T[rows])
     nodes = len(trial.time_s)
     units = ca.repmat(ca.DM([100.0 if r < 2 else 180.0 / np.pi for r in rows]), 1, nodes)
+    if active is None:
+        active = np.ones((6, nodes), bool)
 
-    def objective(blocks):
+    def terms(blocks):
         error = (blocks["q"][rows, :] - measured) * units
         tau = blocks["tau_open"]
-        rate = torque_rate_penalty(tau, active, trial.sample_rate_hz)
-        return (TRACKING_WEIGHT * ca.sumsqr(error) / (len(rows) * nodes)
-                + torque_weight * ca.sumsqr(tau) / (6 * nodes)
-                + torque_rate_weight * rate / (6 * nodes))
+        rate = masked_torque_rate(tau, active, trial.sample_rate_hz)
+        return ((TRACKING_WEIGHT / (len(rows) * nodes), error),
+                (torque_weight / (6 * nodes), tau),
+                (torque_rate_weight / (6 * nodes), rate))
 
+    def objective(blocks):
+        return sum(weight * ca.sumsqr(term) for weight, term in terms(blocks) if weight)
+
+    def residuals(blocks):
+        return ca.vertcat(*[np.sqrt(weight) * ca.vec(term)
+                            for weight, term in terms(blocks) if weight])
+
+    objective.residuals = residuals
     return objective
 
 
-def solve_start(trial: Trial, model: GaitModel, backend: Backend, swing_path: SwingPath,
-                seed: int, gain_bounds: dict | None = None,
-                initial_gains: Gains | None = None, state_perturbation_deg: float = 0.5,
-                tracked: tuple[int, ...] = tuple(LEG_ROWS),
-                torque_rate_weight: float = TORQUE_RATE_WEIGHT,
-                torque_weight: float = TORQUE_WEIGHT, homotopy: bool = True) -> StartResult:
-    """One identification solve from a seeded random start; never raises on solver failure."""
+def identification_problem(trial: Trial, model: GaitModel, swing_path: SwingPath,
+                           seed: int = 1, initial_gains: Gains | None = None,
+                           stage0_backend: str | Backend = "ipopt",
+                           gain_bounds: dict | None = None,
+                           state_perturbation_deg: float = 0.5,
+                           tracked: tuple[int, ...] = tuple(LEG_ROWS),
+                           torque_rate_weight: float = TORQUE_RATE_WEIGHT,
+                           torque_weight: float = TORQUE_WEIGHT, homotopy: bool = True):
+    """The closed-loop identification problem (free gains) of one seeded start, as
+    :func:`solve_start` solves it: ``(problem, initial_gains, stage-0 iterations)``.
+
+    ``problem.nlp.x0`` is where the identification solve begins: with ``homotopy`` the
+    stage-0 solution (every joint open-loop with smooth torques, all nine coordinates of the
+    data low-passed at ``STAGE0_CUTOFF_HZ`` tracked, solved with ``stage0_backend``), else the
+    perturbed low-passed data; gains at ``initial_gains`` (uniform within the bounds from
+    ``seed`` if None). Reproducible for a trial and seed, so backends can be compared on the
+    same NLP from the same x0.
+    """
     _check_trial(trial)
     rng = np.random.default_rng(seed)
     bounds = {**GAIN_BOUNDS, **(gain_bounds or {})}
@@ -172,31 +196,50 @@ def solve_start(trial: Trial, model: GaitModel, backend: Backend, swing_path: Sw
     schedule = phase_schedule(trial.time_s, trial.events)
     objective = tracking_objective(trial, tracked, schedule.torque_active(), torque_weight,
                                    torque_rate_weight)
-    start = time.perf_counter()
     iterations = 0
+    if homotopy:
+        # Stage 0: every joint open-loop with smooth torques, tracking all nine low-passed
+        # coordinates — a smooth, dynamically consistent motion close to the data, from which
+        # the closed-loop solve starts (from raw data its first Newton steps otherwise wander
+        # into poor local minima with the PD gains at their bounds).
+        open_loop = dataclasses.replace(
+            schedule, swings=(),
+            swinging={side: np.zeros_like(f) for side, f in schedule.swinging.items()})
+        first_problem = build_closed_loop_problem(
+            model, trial.time_s, trial.belt_speed_mps, open_loop, swing_path,
+            tracking_objective(smooth, tuple(range(9)), open_loop.torque_active(),
+                               torque_weight, STAGE0_TORQUE_RATE_WEIGHT),
+            q_guess, v_guess, tau_guess, gains=initial_gains)
+        first = get_backend(stage0_backend).solve(first_problem.nlp)
+        iterations += first.iterations
+        if first.status.value in ("converged", "iteration_limit"):
+            staged = first_problem.unpack(first.x)
+            q_guess, v_guess, tau_guess = staged["q"], staged["v"], staged["tau_total"]
+    problem = build_closed_loop_problem(
+        model, trial.time_s, trial.belt_speed_mps, schedule, swing_path, objective,
+        q_guess, v_guess, tau_guess, gains=None, gain_guess=initial_gains,
+        gain_bounds=bounds)
+    return problem, initial_gains, iterations
+
+
+def solve_start(trial: Trial, model: GaitModel, backend: Backend, swing_path: SwingPath,
+                seed: int, gain_bounds: dict | None = None,
+                initial_gains: Gains | None = None, state_perturbation_deg: float = 0.5,
+                tracked: tuple[int, ...] = tuple(LEG_ROWS),
+                torque_rate_weight: float = TORQUE_RATE_WEIGHT,
+                torque_weight: float = TORQUE_WEIGHT, homotopy: bool = True) -> StartResult:
+    """One identification solve from a seeded random start; never raises on solver failure."""
+    _check_trial(trial)
+    given = initial_gains
+    if initial_gains is None:  # the draw identification_problem makes from the same seed
+        bounds = {**GAIN_BOUNDS, **(gain_bounds or {})}
+        rng = np.random.default_rng(seed)
+        initial_gains = Gains(**{n: float(rng.uniform(*bounds[n])) for n in GAIN_NAMES})
+    start = time.perf_counter()
     try:
-        if homotopy:
-            # Stage 0: every joint open-loop with smooth torques, tracking all nine low-passed
-            # coordinates — a smooth, dynamically consistent motion close to the data, from
-            # which the closed-loop solve starts (from raw data its first Newton steps
-            # otherwise wander into poor local minima with the PD gains at their bounds).
-            open_loop = dataclasses.replace(
-                schedule, swings=(),
-                swinging={side: np.zeros_like(f) for side, f in schedule.swinging.items()})
-            first_problem = build_closed_loop_problem(
-                model, trial.time_s, trial.belt_speed_mps, open_loop, swing_path,
-                tracking_objective(smooth, tuple(range(9)), open_loop.torque_active(),
-                                   torque_weight, STAGE0_TORQUE_RATE_WEIGHT),
-                q_guess, v_guess, tau_guess, gains=initial_gains)
-            first = backend.solve(first_problem.nlp)
-            iterations += first.iterations
-            if first.status.value in ("converged", "iteration_limit"):
-                staged = first_problem.unpack(first.x)
-                q_guess, v_guess, tau_guess = staged["q"], staged["v"], staged["tau_total"]
-        problem = build_closed_loop_problem(
-            model, trial.time_s, trial.belt_speed_mps, schedule, swing_path, objective,
-            q_guess, v_guess, tau_guess, gains=None, gain_guess=initial_gains,
-            gain_bounds=bounds)
+        problem, initial_gains, iterations = identification_problem(
+            trial, model, swing_path, seed, given, backend, gain_bounds,
+            state_perturbation_deg, tracked, torque_rate_weight, torque_weight, homotopy)
         result = backend.solve(problem.nlp)
     except Exception as error:  # noqa: BLE001 - a failed start is recorded, never fatal
         return StartResult(seed, "failed", float("nan"), {}, initial_gains.to_dict(),

@@ -19,7 +19,7 @@ from scipy.signal import butter, sosfiltfilt
 from backends import get_backend
 
 from .anthropometry import Participant
-from .closed_loop import build_closed_loop_problem, torque_rate_penalty
+from .closed_loop import build_closed_loop_problem, masked_torque_rate
 from .controller import Gains
 from .conventions import GRAVITY_MPS2
 from .errors import InputError, PinidError, check_number
@@ -141,8 +141,8 @@ def make_synthetic_trial(
             q, tau_open = blocks["q"], blocks["tau_open"]
             angles = ca.sumsqr((q[angle_rows, :] - target[angle_rows, :]) * (180 / np.pi))
             pelvis = ca.sumsqr((q[0:2, :] - target[0:2, :]) * 100.0)  # cm
-            smooth = torque_rate_weight * torque_rate_penalty(tau_open, active,
-                                                              NODES_PER_SECOND)
+            smooth = torque_rate_weight * ca.sumsqr(
+                masked_torque_rate(tau_open, active, NODES_PER_SECOND))
             return (angles + pelvis + 1e-4 * ca.sumsqr(tau_open) + smooth) / nodes
 
         return objective
