@@ -165,6 +165,11 @@ def tracking_objective(trial: Trial, tracked, active: np.ndarray | None = None,
     return objective
 
 
+def _draw_gains(rng: np.random.Generator, bounds: dict) -> Gains:
+    """Start gains uniform within ``bounds`` (the first draws of a start's generator)."""
+    return Gains(**{n: float(rng.uniform(*bounds[n])) for n in GAIN_NAMES})
+
+
 def identification_problem(trial: Trial, model: GaitModel, swing_path: SwingPath,
                            seed: int = 1, initial_gains: Gains | None = None,
                            stage0_backend: str | Backend = "ipopt",
@@ -187,7 +192,7 @@ def identification_problem(trial: Trial, model: GaitModel, swing_path: SwingPath
     rng = np.random.default_rng(seed)
     bounds = {**GAIN_BOUNDS, **(gain_bounds or {})}
     if initial_gains is None:
-        initial_gains = Gains(**{n: float(rng.uniform(*bounds[n])) for n in GAIN_NAMES})
+        initial_gains = _draw_gains(rng, bounds)
     # The start follows the data low-passed at STAGE0_CUTOFF_HZ: the swing reference depends on
     # the stance leg's velocity, so a start that follows the noise gives garbage references.
     smooth = dataclasses.replace(trial, q=lowpass(trial.q, trial.sample_rate_hz,
@@ -232,9 +237,8 @@ def solve_start(trial: Trial, model: GaitModel, backend: Backend, swing_path: Sw
     _check_trial(trial)
     given = initial_gains
     if initial_gains is None:  # the draw identification_problem makes from the same seed
-        bounds = {**GAIN_BOUNDS, **(gain_bounds or {})}
-        rng = np.random.default_rng(seed)
-        initial_gains = Gains(**{n: float(rng.uniform(*bounds[n])) for n in GAIN_NAMES})
+        initial_gains = _draw_gains(np.random.default_rng(seed),
+                                    {**GAIN_BOUNDS, **(gain_bounds or {})})
     start = time.perf_counter()
     try:
         problem, initial_gains, iterations = identification_problem(
