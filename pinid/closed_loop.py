@@ -14,12 +14,14 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+from scipy.sparse import csc_matrix
 
 from backends import NLP
 
 from .collocation import Variables, backward_euler_defects
 from .controller import GAIN_BOUNDS, GAIN_NAMES, Gains, SwingController
 from .conventions import GRAVITY_MPS2
+from .errors import InputError
 from .model import NQ, NU, GaitModel
 from .periodic import joint_bounds
 from .phases import PhaseSchedule
@@ -45,6 +47,24 @@ def masked_torque_rate(tau_open, active: np.ndarray, sample_rate_hz: float):
     return rate * both
 
 
+def torque_knots(nodes: int, interval: int) -> np.ndarray:
+    """Node indices of the knots of piecewise-linear open-loop torques: every ``interval``
+    nodes, and the last node."""
+    knots = np.arange(0, nodes, interval)
+    return knots if knots[-1] == nodes - 1 else np.append(knots, nodes - 1)
+
+
+def knot_basis(nodes: int, interval: int) -> np.ndarray:
+    """Linear-interpolation matrix B (knots × nodes): torques at the nodes = knot values @ B."""
+    knots = torque_knots(nodes, interval)
+    basis = np.zeros((len(knots), nodes))
+    for i in range(len(knots)):
+        hat = np.zeros(len(knots))
+        hat[i] = 1.0
+        basis[i] = np.interp(np.arange(nodes), knots, hat)
+    return basis
+
+
 def _reference_function(controller: SwingController, side: str) -> ca.Function:
     q, v, q_start = (ca.SX.sym(n, NQ) for n in ("q", "v", "q_start"))
     tau, left, p1, p2 = (ca.SX.sym(n) for n in ("tau", "time_left", "P1", "P2"))
@@ -62,9 +82,11 @@ class ClosedLoopProblem:
     torque: ca.Function  # x_raw → total joint torques (6 × N, N m)
     reference: ca.Function  # x_raw → swing references (4 × N: r hip, r knee, l hip, l knee)
     free_gains: bool
+    open_loop_torque: ca.Function  # x_raw → open-loop torques (6 × N, N m)
 
     def unpack(self, x_raw) -> dict[str, np.ndarray]:
         values = self.variables.unpack(x_raw)
+        values["tau_open"] = np.array(self.open_loop_torque(x_raw))
         values["tau_total"] = np.array(self.torque(x_raw))
         values["reference"] = np.array(self.reference(x_raw))
         if self.free_gains:
@@ -89,6 +111,7 @@ def build_closed_loop_problem(
     stagewise: bool = False,
     contact_margin_bw: float | None = None,
     contact_threshold_bw: float = 0.05,
+    torque_knot_interval: int | None = None,
 ) -> ClosedLoopProblem:
     """Build the closed-loop NLP; ``gains=None`` makes the gains unknowns (identification).
 
@@ -98,6 +121,10 @@ def build_closed_loop_problem(
     ``contact_margin_bw`` each leg's vertical load is kept ``margin`` body weights above
     ``contact_threshold_bw`` at the schedule's contact nodes and as far below it elsewhere, so
     that events detected from the solution's contact forces reproduce the schedule exactly.
+
+    ``torque_knot_interval`` (nodes): the open-loop torques are piecewise linear between knots
+    every that many nodes (:func:`knot_basis`) instead of free at every node — fewer unknowns
+    and no high-frequency content that could follow measurement noise.
     """
     nodes = len(time_s)
     h = float(time_s[1] - time_s[0])
@@ -112,7 +139,26 @@ def build_closed_loop_problem(
     variables = Variables(nodes, stagewise=stagewise, symbol=ca.MX)
     variables.add("q", NQ, nodes, q_low[:, None], q_high[:, None], q_guess)
     variables.add("v", NQ, nodes, -20.0, 20.0, v_guess)
-    variables.add("tau_open", NU, nodes, -torque_limit, torque_limit, tau_guess, TORQUE_SCALE_NM)
+    if torque_knot_interval is None:
+        variables.add("tau_open", NU, nodes, -torque_limit, torque_limit, tau_guess,
+                      TORQUE_SCALE_NM)
+    else:
+        if not 1 <= int(torque_knot_interval) <= nodes - 1:
+            raise InputError("torque_knot_interval", f"{torque_knot_interval} is out of range",
+                             f"1 to {nodes - 1} nodes")
+        basis = knot_basis(nodes, int(torque_knot_interval))
+        # A knot is free for a joint where its hat function touches an open-loop node.
+        used = (active.astype(float) @ basis.T) > 0
+        knot_limit = np.where(used, torque_bound_nm, 0.0)
+        knot_guess = np.zeros((NU, len(basis)))
+        for row in range(NU):
+            columns = active[row]
+            if columns.any():
+                design = basis[used[row]][:, columns].T
+                knot_guess[row, used[row]] = np.linalg.lstsq(design, tau_guess[row, columns],
+                                                             rcond=None)[0]
+        variables.add("tau_knots", NU, len(basis), -knot_limit, knot_limit, knot_guess,
+                      TORQUE_SCALE_NM)
     free = gains is None
     if free:
         bounds = {**GAIN_BOUNDS, **(gain_bounds or {})}
@@ -121,7 +167,13 @@ def build_closed_loop_problem(
                       np.array([bounds[n][1] for n in GAIN_NAMES])[:, None], start[:, None],
                       GAIN_SCALES[:, None])
     x, blocks, lbx, ubx, x0 = variables.build()
-    q, v, tau_open = blocks["q"], blocks["v"], blocks["tau_open"]
+    q, v = blocks["q"], blocks["v"]
+    if torque_knot_interval is None:
+        tau_open = blocks["tau_open"]
+    else:
+        interpolate = ca.DM(csc_matrix(basis))
+        tau_open = ca.mtimes(blocks["tau_knots"], interpolate) * ca.DM(active.astype(float))
+        blocks["tau_open"] = tau_open
     gain_vector = blocks["gains"] if free else ca.DM(gains.to_array())
     p1, p2, kp_hip, kd_hip, kp_knee, kd_knee = (gain_vector[i] for i in range(6))
 
@@ -177,4 +229,5 @@ def build_closed_loop_problem(
               residuals=residuals(blocks) if residuals is not None else None)
     reference_rows = ca.vertcat(*references)
     return ClosedLoopProblem(nlp, variables, ca.Function("torque", [x], [tau]),
-                             ca.Function("reference", [x], [reference_rows]), free)
+                             ca.Function("reference", [x], [reference_rows]), free,
+                             ca.Function("open_loop_torque", [x], [tau_open]))
