@@ -83,13 +83,17 @@ def _cmd_synth(args: argparse.Namespace) -> int:
 
 
 def _cmd_identify(args: argparse.Namespace) -> int:
-    from .identification import identify
+    from .identification import IdentificationSettings, identify
     from .trial import load_trial
 
     trial = load_trial(args.trial)
     output = Path(args.output)
+    settings = IdentificationSettings(
+        torque_knot_interval=args.torque_knots,
+        contact_margin_bw=None if args.no_contact_constraints else 0.0)
     result = identify(trial, backend=args.backend, starts=args.starts, seed=args.seed,
-                      workers=args.workers, swing_path=args.swing_path, progress=True)
+                      workers=args.workers, swing_path=args.swing_path, progress=True,
+                      settings=settings)
     result.trial_file = str(Path(args.trial).resolve())
     result.save(output)
     print_identification(result)
@@ -162,6 +166,12 @@ def build_parser() -> argparse.ArgumentParser:
     ident.add_argument("--swing-path", default="auto", choices=("auto", "stored", "fit"),
                        help="swing-path shape: stored with the trial, fitted to its swings, or "
                             "auto (stored if present)")
+    ident.add_argument("--torque-knots", type=int, default=5, metavar="NODES",
+                       help="open-loop torques piecewise linear with knots every NODES nodes "
+                            "(default 5 = 0.1 s at 50 Hz; 1 = one per node, as the paper)")
+    ident.add_argument("--no-contact-constraints", action="store_true",
+                       help="let the model touch down where it likes (the paper's problem); "
+                            "by default its contact phases follow the trial's gait events")
     ident.add_argument("-o", "--output", required=True, metavar="FILE", help="result JSON")
     ident.set_defaults(func=_cmd_identify)
 

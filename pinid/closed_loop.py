@@ -30,6 +30,10 @@ from .swing_path import SwingPath
 TORQUE_SCALE_NM = 100.0
 GAIN_SCALES = np.array([1.0, 1.0, 1000.0, 100.0, 1000.0, 100.0])
 OPEN_LOOP_TORQUE_BOUND_NM = 1500.0
+TORQUE_KNOT_INTERVAL = 5
+"""Default knot spacing (nodes) of piecewise-linear open-loop torques: 0.1 s at 50 Hz, for the
+synthetic walker's muscle torques and for identification (so synthetic truths lie in the
+identified model class; ``1`` gives one free torque per node, the paper's form)."""
 
 
 def masked_torque_rate(tau_open, active: np.ndarray, sample_rate_hz: float):

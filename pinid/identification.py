@@ -25,7 +25,7 @@ import numpy as np
 
 from backends import Backend, get_backend
 
-from .closed_loop import build_closed_loop_problem, masked_torque_rate
+from .closed_loop import TORQUE_KNOT_INTERVAL, build_closed_loop_problem, masked_torque_rate
 from .controller import GAIN_BOUNDS, GAIN_NAMES, Gains
 from .conventions import LEG_JOINTS
 from .errors import InputError
@@ -38,11 +38,13 @@ from .urdf import write_text_atomic
 RESULT_FORMAT = "pinid-identification-result"
 TRACKING_WEIGHT = 0.99
 TORQUE_WEIGHT = 0.01 * 1e-4
-TORQUE_RATE_WEIGHT = 0.1
+TORQUE_RATE_WEIGHT = 0.0
 """Weight of the mean squared open-loop torque rate ((kN m/s)²): the smoothness prior that stops
 the free stance torques from fitting measurement noise (see
 :func:`~pinid.closed_loop.masked_torque_rate`)."""
 STAGE0_CUTOFF_HZ = 6.0
+CONTACT_MARGIN_BW = 0.0
+FIXED_GAIN_STAGE = True
 STAGE0_TORQUE_RATE_WEIGHT = 1.0
 SIMILAR_BEST_TOLERANCE = 0.05
 LEG_ROWS = list(range(3, 9))
@@ -170,69 +172,124 @@ def _draw_gains(rng: np.random.Generator, bounds: dict) -> Gains:
     return Gains(**{n: float(rng.uniform(*bounds[n])) for n in GAIN_NAMES})
 
 
+@dataclass(frozen=True)
+class IdentificationSettings:
+    """How each start is posed and started (defaults are the measured best; see the module).
+
+    - ``torque_knot_interval`` (nodes): open-loop torques piecewise linear between knots this
+      many nodes apart (5 → 0.1 s at 50 Hz); ``1`` is the paper's one torque per node.
+    - ``contact_margin_bw`` (body weights): each leg's vertical model load stays at least this
+      far above the event-detection threshold (``contact_threshold_bw``) at the data's stance
+      nodes and below it in swing, so the identified motion touches down when the data does;
+      ``None`` drops these constraints (the paper's problem).
+    - ``torque_rate_weight``: weight of the open-loop torque-rate prior ((kN m/s)²).
+    - ``fixed_gain_stage``: before freeing the gains, solve the closed loop with the gains
+      fixed at the start's values (a feasible closed-loop motion to start from).
+    - ``stage0_cutoff_hz`` (Hz): low-pass of the data the open-loop stage 0 tracks.
+    """
+
+    torque_knot_interval: int | None = TORQUE_KNOT_INTERVAL
+    contact_margin_bw: float | None = CONTACT_MARGIN_BW
+    contact_threshold_bw: float = 0.05
+    torque_rate_weight: float = TORQUE_RATE_WEIGHT
+    torque_weight: float = TORQUE_WEIGHT
+    fixed_gain_stage: bool = FIXED_GAIN_STAGE
+    homotopy: bool = True
+    stage0_cutoff_hz: float = STAGE0_CUTOFF_HZ
+    state_perturbation_deg: float = 0.5
+    tracked: tuple[int, ...] = tuple(LEG_ROWS)
+
+    def __post_init__(self) -> None:
+        if self.torque_knot_interval is not None and not 1 <= self.torque_knot_interval <= 50:
+            raise InputError("torque_knot_interval", f"{self.torque_knot_interval} is out of "
+                             "range", "1 to 50 nodes, or None")
+        if self.contact_margin_bw is not None and not 0 <= self.contact_margin_bw <= 0.04:
+            raise InputError("contact_margin_bw", f"{self.contact_margin_bw} is out of range",
+                             "0 to 0.04 body weights, or None")
+        for name in ("torque_rate_weight", "torque_weight"):
+            if not 0 <= getattr(self, name) <= 1e6:
+                raise InputError(name, f"{getattr(self, name)} is out of range", "0 to 1e6")
+        if not 0 < self.stage0_cutoff_hz <= 25:
+            raise InputError("stage0_cutoff_hz", f"{self.stage0_cutoff_hz} is out of range",
+                             "0 to 25 Hz")
+
+
+def _stage_result(backend, problem, iterations: int):
+    """Solve ``problem``; (its unpacked solution or None, iterations so far)."""
+    result = get_backend(backend).solve(problem.nlp)
+    usable = result.status.value in ("converged", "iteration_limit")
+    return (problem.unpack(result.x) if usable else None), iterations + result.iterations
+
+
 def identification_problem(trial: Trial, model: GaitModel, swing_path: SwingPath,
                            seed: int = 1, initial_gains: Gains | None = None,
                            stage0_backend: str | Backend = "ipopt",
                            gain_bounds: dict | None = None,
-                           state_perturbation_deg: float = 0.5,
-                           tracked: tuple[int, ...] = tuple(LEG_ROWS),
-                           torque_rate_weight: float = TORQUE_RATE_WEIGHT,
-                           torque_weight: float = TORQUE_WEIGHT, homotopy: bool = True):
+                           settings: IdentificationSettings | None = None):
     """The closed-loop identification problem (free gains) of one seeded start, as
-    :func:`solve_start` solves it: ``(problem, initial_gains, stage-0 iterations)``.
+    :func:`solve_start` solves it: ``(problem, initial_gains, iterations of the stages)``.
 
-    ``problem.nlp.x0`` is where the identification solve begins: with ``homotopy`` the
-    stage-0 solution (every joint open-loop with smooth torques, all nine coordinates of the
-    data low-passed at ``STAGE0_CUTOFF_HZ`` tracked, solved with ``stage0_backend``), else the
-    perturbed low-passed data; gains at ``initial_gains`` (uniform within the bounds from
-    ``seed`` if None). Reproducible for a trial and seed, so backends can be compared on the
-    same NLP from the same x0.
+    ``problem.nlp.x0`` is where the identification solve begins. With ``settings.homotopy``:
+    stage 0, every joint open-loop with smooth per-node torques tracking all nine coordinates
+    of the data low-passed at ``stage0_cutoff_hz``; then (``fixed_gain_stage``) the closed loop
+    with the gains fixed at ``initial_gains``; both solved with ``stage0_backend``. Without
+    it, the perturbed low-passed data. Gains start at ``initial_gains`` (uniform within the
+    bounds from ``seed`` if None). Reproducible for a trial and seed, so backends can be
+    compared on the same NLP from the same x0.
     """
     _check_trial(trial)
+    settings = settings or IdentificationSettings()
     rng = np.random.default_rng(seed)
     bounds = {**GAIN_BOUNDS, **(gain_bounds or {})}
     if initial_gains is None:
         initial_gains = _draw_gains(rng, bounds)
-    # The start follows the data low-passed at STAGE0_CUTOFF_HZ: the swing reference depends on
-    # the stance leg's velocity, so a start that follows the noise gives garbage references.
+    # The start follows the low-passed data: the swing reference depends on the stance leg's
+    # velocity, so a start that follows the noise gives garbage references.
     smooth = dataclasses.replace(trial, q=lowpass(trial.q, trial.sample_rate_hz,
-                                                  STAGE0_CUTOFF_HZ))
-    q_guess, v_guess, tau_guess = initial_guess(smooth, model, rng, state_perturbation_deg)
+                                                  settings.stage0_cutoff_hz))
+    q_guess, v_guess, tau_guess = initial_guess(smooth, model, rng,
+                                                settings.state_perturbation_deg)
     schedule = phase_schedule(trial.time_s, trial.events)
-    objective = tracking_objective(trial, tracked, schedule.torque_active(), torque_weight,
-                                   torque_rate_weight)
+    objective = tracking_objective(trial, settings.tracked, schedule.torque_active(),
+                                   settings.torque_weight, settings.torque_rate_weight)
+
+    def closed_loop(gains, q, v, tau):
+        return build_closed_loop_problem(
+            model, trial.time_s, trial.belt_speed_mps, schedule, swing_path, objective,
+            q, v, tau, gains=gains, gain_guess=initial_gains, gain_bounds=bounds,
+            torque_knot_interval=settings.torque_knot_interval,
+            contact_margin_bw=settings.contact_margin_bw,
+            contact_threshold_bw=settings.contact_threshold_bw)
+
     iterations = 0
-    if homotopy:
+    if settings.homotopy:
         # Stage 0: every joint open-loop with smooth torques, tracking all nine low-passed
-        # coordinates — a smooth, dynamically consistent motion close to the data, from which
-        # the closed-loop solve starts (from raw data its first Newton steps otherwise wander
-        # into poor local minima with the PD gains at their bounds).
+        # coordinates — a smooth, dynamically consistent motion close to the data (from raw
+        # data the first Newton steps wander into poor local minima). No contact constraints
+        # here: measured, they make this stage's touchdowns worse, not better.
         open_loop = dataclasses.replace(
             schedule, swings=(),
             swinging={side: np.zeros_like(f) for side, f in schedule.swinging.items()})
-        first_problem = build_closed_loop_problem(
+        staged, iterations = _stage_result(stage0_backend, build_closed_loop_problem(
             model, trial.time_s, trial.belt_speed_mps, open_loop, swing_path,
             tracking_objective(smooth, tuple(range(9)), open_loop.torque_active(),
-                               torque_weight, STAGE0_TORQUE_RATE_WEIGHT),
-            q_guess, v_guess, tau_guess, gains=initial_gains)
-        first = get_backend(stage0_backend).solve(first_problem.nlp)
-        iterations += first.iterations
-        if first.status.value in ("converged", "iteration_limit"):
-            staged = first_problem.unpack(first.x)
+                               settings.torque_weight, STAGE0_TORQUE_RATE_WEIGHT),
+            q_guess, v_guess, tau_guess, gains=initial_gains), iterations)
+        if staged is not None:
             q_guess, v_guess, tau_guess = staged["q"], staged["v"], staged["tau_total"]
-    problem = build_closed_loop_problem(
-        model, trial.time_s, trial.belt_speed_mps, schedule, swing_path, objective,
-        q_guess, v_guess, tau_guess, gains=None, gain_guess=initial_gains,
-        gain_bounds=bounds)
-    return problem, initial_gains, iterations
+        if settings.fixed_gain_stage:
+            staged, iterations = _stage_result(
+                stage0_backend, closed_loop(initial_gains, q_guess, v_guess, tau_guess),
+                iterations)
+            if staged is not None:
+                q_guess, v_guess, tau_guess = staged["q"], staged["v"], staged["tau_total"]
+    return closed_loop(None, q_guess, v_guess, tau_guess), initial_gains, iterations
 
 
 def solve_start(trial: Trial, model: GaitModel, backend: Backend, swing_path: SwingPath,
                 seed: int, gain_bounds: dict | None = None,
-                initial_gains: Gains | None = None, state_perturbation_deg: float = 0.5,
-                tracked: tuple[int, ...] = tuple(LEG_ROWS),
-                torque_rate_weight: float = TORQUE_RATE_WEIGHT,
-                torque_weight: float = TORQUE_WEIGHT, homotopy: bool = True) -> StartResult:
+                initial_gains: Gains | None = None,
+                settings: IdentificationSettings | None = None) -> StartResult:
     """One identification solve from a seeded random start; never raises on solver failure."""
     _check_trial(trial)
     given = initial_gains
@@ -242,8 +299,7 @@ def solve_start(trial: Trial, model: GaitModel, backend: Backend, swing_path: Sw
     start = time.perf_counter()
     try:
         problem, initial_gains, iterations = identification_problem(
-            trial, model, swing_path, seed, given, backend, gain_bounds,
-            state_perturbation_deg, tracked, torque_rate_weight, torque_weight, homotopy)
+            trial, model, swing_path, seed, given, backend, gain_bounds, settings)
         result = backend.solve(problem.nlp)
     except Exception as error:  # noqa: BLE001 - a failed start is recorded, never fatal
         return StartResult(seed, "failed", float("nan"), {}, initial_gains.to_dict(),
@@ -274,6 +330,7 @@ class IdentificationResult:
     time_s: np.ndarray
     trial_file: str | None = None
     urdf: str | None = None
+    settings: IdentificationSettings = field(default_factory=lambda: IdentificationSettings())
 
     @property
     def best(self) -> StartResult | None:
@@ -313,6 +370,7 @@ class IdentificationResult:
             "trial_file": self.trial_file,
             "urdf": self.urdf,
             "swing_path": self.swing_path.to_dict(),
+            "settings": asdict(self.settings),
             "best": best_dict,
             "starts": [s.summary() for s in self.starts],
             "similar_best": {"count": len(self.similar_best),
@@ -340,9 +398,9 @@ def resolve_swing_path(choice: SwingPath | str, trial: Trial, model: GaitModel) 
 
 
 def _worker(args):
-    trial, urdf_path, backend, swing_path, seed, gain_bounds, gains = args
+    trial, urdf_path, backend, swing_path, seed, gain_bounds, gains, settings = args
     model = GaitModel.from_urdf(urdf_path)
-    return solve_start(trial, model, backend, swing_path, seed, gain_bounds, gains)
+    return solve_start(trial, model, backend, swing_path, seed, gain_bounds, gains, settings)
 
 
 def identify(
@@ -357,6 +415,7 @@ def identify(
     gain_bounds: dict[str, tuple[float, float]] | None = None,
     initial_gains: list[Gains] | None = None,
     progress: bool = False,
+    settings: IdentificationSettings | None = None,
 ) -> IdentificationResult:
     """Identify the controller gains of ``trial`` from ``starts`` seeded random starts.
 
@@ -392,17 +451,19 @@ def identify(
     chosen = initial_gains or [None] * starts
     if workers == 1:
         for s, gains in zip(seeds, chosen, strict=True):
-            results.append(solve_start(trial, model, solver, path, s, gain_bounds, gains))
+            results.append(solve_start(trial, model, solver, path, s, gain_bounds, gains,
+                                       settings))
             bar(results[-1])
     else:
-        jobs = [(trial, str(model.urdf_path), solver, path, s, gain_bounds, gains)
+        jobs = [(trial, str(model.urdf_path), solver, path, s, gain_bounds, gains, settings)
                 for s, gains in zip(seeds, chosen, strict=True)]
         with ProcessPoolExecutor(max_workers=workers) as pool:
             for result in pool.map(_worker, jobs):
                 results.append(result)
                 bar(result)
     return IdentificationResult(solver.name, trial.name, results, dict(trial.truth), path,
-                                trial.time_s, urdf=str(Path(model.urdf_path).resolve()))
+                                trial.time_s, urdf=str(Path(model.urdf_path).resolve()),
+                                settings=settings or IdentificationSettings())
 
 
 def _progress(total: int, enabled: bool):

@@ -19,7 +19,7 @@ from scipy.signal import butter, sosfiltfilt
 from backends import get_backend
 
 from .anthropometry import Participant
-from .closed_loop import build_closed_loop_problem, masked_torque_rate
+from .closed_loop import TORQUE_KNOT_INTERVAL, build_closed_loop_problem, masked_torque_rate
 from .controller import Gains
 from .conventions import GRAVITY_MPS2
 from .errors import InputError, PinidError, check_number
@@ -105,8 +105,13 @@ def make_synthetic_trial(
     progress: bool = False,
     periodic: PeriodicGait | None = None,
     torque_rate_weight: float = TORQUE_RATE_WEIGHT,
+    torque_knot_interval: int | None = TORQUE_KNOT_INTERVAL,
 ) -> SyntheticTrial:
-    """A perturbed trial made by the closed loop with ``gains`` (see the module docstring)."""
+    """A perturbed trial made by the closed loop with ``gains`` (see the module docstring).
+
+    The open-loop torques are piecewise linear with knots every ``torque_knot_interval`` nodes
+    (None: free at every node), smoothed further by ``torque_rate_weight``.
+    """
     speed = check_number("belt_speed_mps", belt_speed_mps, 0.5, 2.0, "m/s")
     duration = check_number("duration_s", duration_s, 1.0, 120.0, "s")
     noise = check_number("noise_deg", noise_deg, 0.0, 10.0, "deg")
@@ -161,7 +166,8 @@ def make_synthetic_trial(
     for _ in range(MAX_PHASE_PASSES):
         problem = build_closed_loop_problem(model, time_s, belt, schedule, swing_fit.path,
                                             objective_for(schedule), *guess, gains=gains,
-                                            contact_margin_bw=CONTACT_MARGIN_BW)
+                                            contact_margin_bw=CONTACT_MARGIN_BW,
+                                            torque_knot_interval=torque_knot_interval)
         result = solver.solve(problem.nlp)
         iterations += result.iterations
         if not result.converged:
@@ -194,6 +200,7 @@ def make_synthetic_trial(
         "belt_speed_std_mps": float(np.std(belt)),
         "swing_path": swing_fit.path.to_dict(),
         "torque_rate_weight": torque_rate_weight,
+        "torque_knot_interval": torque_knot_interval,
         "q": q.T, "v": v.T, "tau": tau.T,
         "grf": {"time_s": time_s, "forces": grf.T},
         "contact": model.contact.to_dict() if model.contact else None,
