@@ -35,6 +35,7 @@ import casadi as ca
 import numpy as np
 import osqp
 import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 from scipy.sparse.csgraph import connected_components
 
 from ._functions import BufferedFunction
@@ -60,6 +61,22 @@ class _Model:
         self.n, self.m = n, m = nlp.n, nlp.m
         self.p_value = nlp.p_or_empty()
         f, g = nlp.f, nlp.g
+        res = nlp.residuals
+        if expand and kind is ca.MX:
+            # expand f, g (and the residuals) to SX once; derivatives are then taken in SX
+            # (expanding every derivative Function of the MX graph costs far more)
+            outs = [f, g] + ([res] if res is not None else [])
+            try:
+                base = ca.Function(f"{nlp.name}_base", [x, p], outs).expand()
+            except Exception:  # noqa: BLE001 - not expandable: per-Function expansion below
+                base = None
+            if base is not None:
+                x = ca.SX.sym("x", n)
+                p = ca.SX.sym("p", p.numel())
+                outs = base(x, p)
+                f, g = outs[0], outs[1]
+                res = outs[2] if res is not None else None
+                kind = ca.SX
         lam = kind.sym("lam_g", m)
         grad = ca.gradient(f, x)
         jac = ca.jacobian(g, x) if m else kind(0, n)
@@ -77,16 +94,15 @@ class _Model:
         self.fun_all = mk("fgj", [x, p], [f, grad, g, jac])
         self.fun_gn = None
         if with_gn:  # Gauss-Newton Hessian beside the exact one (hessian="gn-exact")
-            jr = ca.jacobian(nlp.residuals, x)
+            jr = ca.jacobian(res, x)
             self.fun_gn = mk("hess_gn", [x, p], [ca.triu(2 * ca.mtimes(jr.T, jr))])
         if hessian == "gauss-newton":
-            r = nlp.residuals
-            jr = ca.jacobian(r, x)
+            jr = ca.jacobian(res, x)
             hess = ca.triu(2 * ca.mtimes(jr.T, jr))
             self.fun_hess = mk("hess_gn", [x, p, lam], [hess])
         else:
-            hess = ca.triu(ca.hessian(f + ca.dot(lam, g), x)[0])
-            self.fun_hess = mk("hess_l", [x, p, lam], [hess])
+            hfull = ca.hessian(f + ca.dot(lam, g), x)[0]
+            self.fun_hess = mk("hess_l", [x, p, lam], [ca.triu(hfull)])
         self.hessian = hessian
         self.eq_rows = np.flatnonzero(nlp.lbg == nlp.ubg)
         self.fixed = np.flatnonzero(nlp.lbx == nlp.ubx)
@@ -95,7 +111,6 @@ class _Model:
         if hessian == "exact":
             mu = kind.sym("mu")
             dl = kind.sym("delta")
-            hfull = ca.hessian(f + ca.dot(lam, g), x)[0]
             aug = kind(n, n)
             if self.eq_rows.size:
                 je = jac[self.eq_rows.tolist(), :]
@@ -215,6 +230,12 @@ class _Model:
                 raise ValueError("Gauss-Newton Hessian pattern not inside the Lagrangian's")
         self.n_components = n_comp
         self.max_block = max((V.shape[1] for V, *_ in self.eig_groups), default=0)
+
+    def kkt(self) -> _DirectKKT:
+        """The direct KKT solver of this NLP (built on first use, then kept)."""
+        if getattr(self, "_kkt_solver", None) is None:
+            self._kkt_solver = _DirectKKT(self)
+        return self._kkt_solver
 
     # --------------------------------------------------------------- evaluation
     def fg(self, x):
@@ -368,6 +389,8 @@ class _QPResult:
     time: float
     slack: np.ndarray | None = None  # elastic slacks: J d + s within the bounds
     polish: int = 0  # OSQP status_polish: 1 polished, -1 polishing failed, 0 not tried
+    act_x: np.ndarray | None = None  # direct KKT solve: active set found (-1/0/+1)
+    act_g: np.ndarray | None = None
 
 
 class _QP:
@@ -466,6 +489,244 @@ class _QP:
         return res, v, y
 
 
+# ============================================================================ direct KKT
+class _DirectKKT:
+    """Equality-constrained QP on a guessed active set, solved exactly by one sparse LDU of
+    the KKT matrix (SuperLU, symmetric order, no pivoting, iterative refinement); an
+    acceleration of the OSQP path, used only when its answer passes the QP's own KKT test
+    (stationarity, feasibility of every bound and inequality, multiplier signs) and the
+    inertia (signs of the pivots) shows the reduced Hessian positive definite.
+
+        [ H + delta I   J_a' ] [ d ]   [ -grad f ]
+        [ J_a        -eps I  ] [ y ] = [  b_a    ]
+
+    Variables on an active bound (fixed ones included) are eliminated (unit row, d_i =
+    target); inactive inequality rows get a unit (-1) diagonal and y_j = 0, so the pattern
+    and the expected inertia (n positive, m negative eigenvalues) never change.  delta is
+    IPOPT's inertia correction (grows x8 from the last value / 3 until the inertia is right).
+    """
+
+    def __init__(self, model: _Model):
+        n, m = model.n, model.m
+        self.model = model
+        self.n, self.m = n, m
+        N = n + m
+        hr = model.H_indices
+        hc = np.repeat(np.arange(n), np.diff(model.H_indptr))
+        jr = model.J_indices
+        jc = np.repeat(np.arange(n), np.diff(model.J_indptr))
+        self.h_r, self.h_c = hr, hc
+        self.j_r, self.j_c = jr, jc
+        self.g_r = self.g_c = None
+        if model.fun_gn is not None:
+            gs = model.fun_gn.sparsity_out(0)
+            self.g_r = np.asarray(gs.row(), dtype=np.int64)
+            self.g_c = np.repeat(np.arange(n), np.diff(np.asarray(gs.colind())))
+        off = hr != hc
+        rows = [hr, hc[off], np.arange(N), n + jr, jc]
+        cols = [hc, hr[off], np.arange(N), jc, n + jr]
+        if self.g_r is not None:
+            goff = self.g_r != self.g_c
+            rows += [self.g_r, self.g_c[goff]]
+            cols += [self.g_c, self.g_r[goff]]
+        r = np.concatenate(rows)
+        c = np.concatenate(cols)
+        pat = sp.csc_matrix((np.ones(r.size), (r, c)), shape=(N, N))
+        pat.sum_duplicates()
+        pat.sort_indices()
+        self.indptr = pat.indptr.astype(np.int64)
+        self.indices = pat.indices.astype(np.int64)
+        self.nnz = self.indices.size
+        lab = _Lookup(sp.csc_matrix(
+            (np.arange(1, self.nnz + 1, dtype=np.int64), self.indices, self.indptr),
+            shape=(N, N)))
+
+        def pos(rr, cc):
+            return lab(rr, cc) - 1
+
+        self.pos_h = pos(hr, hc)
+        self.pos_ht = pos(hc[off], hr[off])
+        self.h_off = off
+        self.pos_diag = pos(np.arange(N), np.arange(N))
+        self.pos_j = pos(n + jr, jc)
+        self.pos_jt = pos(jc, n + jr)
+        if self.g_r is not None:
+            self.pos_g = pos(self.g_r, self.g_c)
+            self.pos_gt = pos(self.g_c[goff], self.g_r[goff])
+            self.g_off = goff
+        self.delta_last = 0.0
+        self.delta_min = 1e-20
+        self.n_fact = 0
+        self._key = None
+
+    def _factor(self, Kx):
+        """LDU of the symmetric K without pivoting (symmetric minimum-degree order); the
+        signs of U's diagonal give the inertia (Sylvester).  Returns (lu, inertia ok)."""
+        N = self.n + self.m
+        K = sp.csc_matrix((Kx, self.indices, self.indptr), shape=(N, N))
+        self.n_fact += 1
+        try:
+            lu = spla.splu(K, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                           options={"SymmetricMode": True})
+        except RuntimeError:  # exactly singular
+            return None, False
+        if not np.array_equal(lu.perm_r, lu.perm_c):
+            return lu, False  # not a symmetric elimination: inertia unknown
+        du = lu.U.diagonal()
+        good = bool(np.isfinite(du).all() and np.count_nonzero(du < 0) == self.m
+                    and np.count_nonzero(du == 0) == 0)
+        return lu, good
+
+    def _hessian(self, hnz, gn: bool):
+        """(rows, cols, values, full-pattern positions, mirrored positions/mask)."""
+        if gn:
+            return self.g_r, self.g_c, hnz, self.pos_g, self.pos_gt, self.g_off
+        return self.h_r, self.h_c, hnz, self.pos_h, self.pos_ht, self.h_off
+
+    def _matrix(self, hnz, gn, jnz, delta, eps, elim, row_on):
+        n = self.n
+        hr, hc, hv, ph, pht, hoff = self._hessian(hnz, gn)
+        keep = ~(elim[hr] | elim[hc])
+        hv = np.where(keep, hv, 0.0)
+        dg = np.empty(n + self.m)
+        dg[:n] = np.where(elim, 1.0, delta)
+        dg[n:] = np.where(row_on, -eps, -1.0)
+        jv = np.where(~elim[self.j_c] & row_on[self.j_r], jnz, 0.0)
+        pos = np.concatenate([ph, pht, self.pos_diag, self.pos_j, self.pos_jt])
+        val = np.concatenate([hv, hv[hoff], dg, jv, jv])
+        return np.bincount(pos, weights=val, minlength=self.nnz)
+
+    def hmul(self, hnz, gn, v):
+        """(H v) with H given by its upper-triangle values."""
+        hr, hc, hv, *_ = self._hessian(hnz, gn)
+        out = np.bincount(hr, weights=hv * v[hc], minlength=self.n)
+        off = hr != hc
+        out += np.bincount(hc[off], weights=hv[off] * v[hr[off]], minlength=self.n)
+        return out
+
+    def solve(self, hnz, gn, gf, jnz, lo_g, up_g, lo_x, up_x, act_x, act_g, *,
+              max_tries=4, max_delta_trials=12, delta_max=1e10, refine=5, rtol=1e-9,
+              delta0=0.0, mult_max=1e8):
+        """act_x / act_g: -1 lower active, +1 upper active, 0 inactive (equalities and fixed
+        variables are always active).  Returns (_QPResult or None, delta, info str)."""
+        n, m = self.n, self.m
+        J = sp.csc_matrix((jnz, self.model.J_indices, self.model.J_indptr), shape=(m, n))
+        eq_g = lo_g == up_g
+        fix_x = lo_x == up_x
+        act_x = np.where(fix_x, -1, act_x).astype(np.int8)
+        act_g = np.where(eq_g, -1, act_g).astype(np.int8)
+        act_x[(act_x < 0) & ~np.isfinite(lo_x)] = 0
+        act_x[(act_x > 0) & ~np.isfinite(up_x)] = 0
+        act_g[(act_g < 0) & ~np.isfinite(lo_g) & ~eq_g] = 0
+        act_g[(act_g > 0) & ~np.isfinite(up_g)] = 0
+        gscale = max(1.0, float(np.abs(gf).max(initial=0.0)))
+        bscale = max(1.0, float(np.abs(np.concatenate([lo_g[eq_g], lo_x[fix_x]])).max(
+            initial=0.0)))
+        t0 = time.perf_counter()
+        info = ""
+        delta = float(delta0)
+        eps = 1e-9
+        for _try in range(max_tries):
+            elim = act_x != 0
+            row_on = act_g != 0
+            t = np.where(act_x < 0, lo_x, np.where(act_x > 0, up_x, 0.0))
+            t = np.where(elim, t, 0.0)
+            b = np.where(act_g < 0, lo_g, np.where(act_g > 0, up_g, 0.0))
+            # ---- factorise with the inertia correction
+            ok = False
+            if delta == 0.0 and self.delta_last > 0.0:
+                # IPOPT tries delta = 0 first; here the last correction was needed, and a
+                # zero-curvature variable makes the unpivoted LDL' singular at delta = 0
+                delta = max(self.delta_min, self.delta_last / 3.0)
+            first = delta == 0.0
+            for k in range(max_delta_trials):
+                key = (delta, elim.tobytes(), row_on.tobytes())
+                c = self._key
+                if c is not None and c[0] is hnz and c[1] is jnz and c[2] == key:
+                    Kx, lu, good = c[3], c[4], True  # factorised already (SOC)
+                else:
+                    Kx = self._matrix(hnz, gn, jnz, delta, eps, elim, row_on)
+                    lu, good = self._factor(Kx)
+                    self._key = (hnz, jnz, key, Kx, lu) if good else None
+                if good:
+                    ok = True
+                    break
+                if delta == 0.0:
+                    delta = 1e-4 if self.delta_last == 0.0 else max(self.delta_min,
+                                                                     self.delta_last / 3)
+                else:
+                    delta *= 100.0 if first and self.delta_last == 0.0 and k == 1 else 8.0
+                if delta > delta_max:
+                    break
+            if not ok:
+                return None, delta, "inertia"
+            if delta > 0:
+                self.delta_last = delta
+            # ---- right-hand side and solve with iterative refinement (eps -> 0)
+            Ht = self.hmul(hnz, gn, t) + delta * t
+            rx = -gf - Ht
+            rx[elim] = t[elim]
+            rg = b - J @ t
+            rg[~row_on] = 0.0
+            rhs = np.concatenate([rx, rg])
+            K0 = sp.csc_matrix((Kx, self.indices, self.indptr), shape=(n + m, n + m))
+            K0 = K0 + sp.diags(np.concatenate([np.zeros(n), np.where(row_on, eps, 0.0)]))
+            z = lu.solve(rhs)
+            for _ in range(refine):
+                res = rhs - K0 @ z
+                if not np.isfinite(res).all() or \
+                        float(np.abs(res).max(initial=0.0)) <= 1e-2 * rtol * min(gscale, bscale):
+                    break
+                z = z + lu.solve(res)
+            d = z[:n]
+            y_g = np.where(row_on, z[n:], 0.0)
+            if not np.isfinite(z).all():
+                return None, delta, "nan"
+            # ---- the QP's KKT conditions (un-eliminated, no eps)
+            grad = gf + self.hmul(hnz, gn, d) + delta * d + J.T @ y_g
+            y_x = np.where(elim, -grad, 0.0)
+            stat = float(np.abs(grad[~elim]).max(initial=0.0))
+            jd = J @ d
+            ftol = rtol * bscale * 10
+            lo_v = np.maximum(lo_x - d, 0.0)
+            up_v = np.maximum(d - up_x, 0.0)
+            glo_v = np.maximum(lo_g - jd, 0.0)
+            gup_v = np.maximum(jd - up_g, 0.0)
+            dtol = rtol * gscale * 10
+            bad_lo = (act_x < 0) & ~fix_x & (y_x > dtol)
+            bad_up = (act_x > 0) & ~fix_x & (y_x < -dtol)
+            gbad_lo = (act_g < 0) & ~eq_g & (y_g > dtol)
+            gbad_up = (act_g > 0) & ~eq_g & (y_g < -dtol)
+            add_lo = (act_x == 0) & (lo_v > ftol)
+            add_up = (act_x == 0) & (up_v > ftol)
+            gadd_lo = (act_g == 0) & (glo_v > ftol)
+            gadd_up = (act_g == 0) & (gup_v > ftol)
+            feas = max(float(np.abs(jd - b)[row_on].max(initial=0.0)),
+                       float(np.abs(d - t)[elim].max(initial=0.0)))
+            changes = (bad_lo | bad_up | add_lo | add_up).sum() + \
+                (gbad_lo | gbad_up | gadd_lo | gadd_up).sum()
+            info = (f"try {_try}: stat {stat:.1e} feas {feas:.1e} delta {delta:.1e} "
+                    f"changes {int(changes)}")
+            if changes == 0:
+                if stat > dtol or feas > ftol:
+                    return None, delta, "residual " + info
+                ymax = max(float(np.abs(y_g).max(initial=0.0)),
+                           float(np.abs(y_x).max(initial=0.0)))
+                if ymax > mult_max * gscale:  # nearly inconsistent linearisation: OSQP's
+                    return None, delta, f"multipliers {ymax:.1e} " + info  # infeasibility path
+                dt = time.perf_counter() - t0
+                res = _QPResult(True, "direct", d, y_g, y_x, 0, dt, act_x=act_x.copy(),
+                                act_g=act_g.copy())
+                return res, delta, info
+            act_x[bad_lo | bad_up] = 0
+            act_g[gbad_lo | gbad_up] = 0
+            act_x[add_lo] = -1
+            act_x[add_up] = 1
+            act_g[gadd_lo] = -1
+            act_g[gadd_up] = 1
+        return None, delta, "active set " + info
+
+
 # ============================================================================ SQP
 class SqpOsqpBackend(Backend):
     """SQP with OSQP subproblems (see module docstring).
@@ -554,6 +815,8 @@ class SqpOsqpBackend(Backend):
         gn_switch_kkt: float = 0.0,
         trust_radius_min: float = 1e-6,
         trust_radius_max: float = 1e3,
+        direct_qp: bool = True,
+        direct_max_tries: int = 4,
     ):
         if hessian not in ("exact", "gauss-newton", "auto", "gn-exact"):
             raise ValueError("hessian must be 'exact', 'gauss-newton', 'gn-exact' or 'auto', "
@@ -629,6 +892,8 @@ class SqpOsqpBackend(Backend):
         self.gn_switch_kkt = float(gn_switch_kkt)
         self.trust_radius_min = float(trust_radius_min)
         self.trust_radius_max = float(trust_radius_max)
+        self.direct_qp = bool(direct_qp)
+        self.direct_max_tries = int(direct_max_tries)
         self.last_log: list[dict] = []
 
     # ------------------------------------------------------------------ helpers
@@ -784,6 +1049,17 @@ class SqpOsqpBackend(Backend):
         gn_phase = model.fun_gn is not None  # "gn-exact": Gauss-Newton until it stalls
         gn_short = 0
         prof["gn_iters"] = 0
+        prof["direct"] = 0.0
+        prof["direct_steps"] = 0
+        prof["direct_fallbacks"] = 0
+        kkt = None
+        direct_fails, direct_wait = 0, 0
+        if self.direct_qp and m > 0 and model.eq_rows.size == m:
+            # (only for equality-constrained NLPs with bounds: with inequality rows the
+            # infeasible-linearisation machinery below is tuned to OSQP's own answers)
+            kkt = model.kkt()
+            kkt.delta_last = 0.0  # each solve starts afresh (repeatable)
+            fact0 = kkt.n_fact
         status, message = None, ""
 
         te = time.perf_counter()
@@ -846,22 +1122,55 @@ class SqpOsqpBackend(Backend):
                 # in the QP solution, so mu d_i^2/2 changes nothing there but convexity
                 on = ((x <= lbx) & (lam_x < 0)) | ((x >= ubx) & (lam_x > 0))
                 dset = np.union1d(model.fixed, np.flatnonzero(on))
-            if gn_phase:  # PSD by construction
+            lo_g, up_g = lbg - g, ubg - g
+            lo_x, up_x = lbx - x, ubx - x
+            direct = None
+            direct_note = None
+            if kkt is not None and tr is None and not composite_mode and direct_wait <= 0:
+                # equality QP on a guessed active set (multipliers above OSQP's noise),
+                # solved exactly; checked, else OSQP
+                td = time.perf_counter()
+                thr_x = 1e-6 * max(1.0, float(np.abs(lam_x).max(initial=0.0)))
+                thr_g = 1e-6 * max(1.0, float(np.abs(lam_g).max(initial=0.0)))
+                act_x = np.where(lam_x < -thr_x, -1, np.where(lam_x > thr_x, 1, 0))
+                act_g = np.where(lam_g < -thr_g, -1, np.where(lam_g > thr_g, 1, 0))
+                direct, delta_d, dinfo = kkt.solve(
+                    hnz, gn_phase, gf, jnz, lo_g, up_g, lo_x, up_x, act_x, act_g,
+                    max_tries=self.direct_max_tries)
+                prof["direct"] += time.perf_counter() - td
+                if direct is None:  # back off: skip 1, 2, 4, ... iterations
+                    prof["direct_fallbacks"] += 1
+                    direct_note = ("direct-fallback", dinfo, 0)
+                    direct_fails += 1
+                    direct_wait = 2 ** (direct_fails - 1)
+                else:
+                    direct_fails = 0
+            direct_wait -= 1
+            if direct is not None:
                 Px = np.zeros(model.nnz_p)
-                Px[model.gn_pos] = hnz
-                if self.hess_reg:
-                    Px[model.P_diag_pos] += self.hess_reg
-                n_mod, delta_used = 0, 0.0
-                prof["gn_iters"] += 1
-            elif self.convexify_mode == "finsler" and model.hessian == "exact":
-                Px, mu_used, delta_used, n_mod = self._finsler(model, x, lam_g, hnz, fin,
-                                                               dset)
-                if Px is None:  # no convex model found: eigenvalue modification
-                    Px, n_mod = model.convexify(hnz, "abs", self.eig_floor, self.hess_reg)
-                    mu_used = 0.0
-            else:
-                mode_c = "none" if model.hessian == "gauss-newton" else self.convexify_mode
-                Px, n_mod = model.convexify(hnz, mode_c, self.eig_floor, self.hess_reg)
+                Px[model.gn_pos if gn_phase else model.h_all_pos] = hnz
+                Px[model.P_diag_pos] += delta_d
+                n_mod, delta_used = int(delta_d > 0), delta_d
+                if gn_phase:
+                    prof["gn_iters"] += 1
+            tc = time.perf_counter()
+            if direct is None:
+                if gn_phase:  # PSD by construction
+                    Px = np.zeros(model.nnz_p)
+                    Px[model.gn_pos] = hnz
+                    if self.hess_reg:
+                        Px[model.P_diag_pos] += self.hess_reg
+                    n_mod, delta_used = 0, 0.0
+                    prof["gn_iters"] += 1
+                elif self.convexify_mode == "finsler" and model.hessian == "exact":
+                    Px, mu_used, delta_used, n_mod = self._finsler(model, x, lam_g, hnz, fin,
+                                                                   dset)
+                    if Px is None:  # no convex model found: eigenvalue modification
+                        Px, n_mod = model.convexify(hnz, "abs", self.eig_floor, self.hess_reg)
+                        mu_used = 0.0
+                else:
+                    mode_c = "none" if model.hessian == "gauss-newton" else self.convexify_mode
+                    Px, n_mod = model.convexify(hnz, mode_c, self.eig_floor, self.hess_reg)
             prof["convexify"] += time.perf_counter() - tc
             Jfull = sp.csc_matrix((jnz, model.J_indices, model.J_indptr), shape=(m, n))
 
@@ -883,8 +1192,6 @@ class SqpOsqpBackend(Backend):
             upd = {"eps_abs": eps, "eps_rel": eps,
                    "polishing": bool(err < self.polish_below and qp.nrows > 0),
                    "max_iter": self.qp_max_iter}
-            lo_g, up_g = lbg - g, ubg - g
-            lo_x, up_x = lbx - x, ubx - x
             if tr is not None:  # box trust region on the (bounded) variables
                 lo_x = np.maximum(lo_x, -tr)
                 up_x = np.minimum(up_x, tr)
@@ -908,7 +1215,13 @@ class SqpOsqpBackend(Backend):
                 return r_, v_, y_
 
             qres = None
-            if not composite_mode:
+            if direct_note is not None:
+                trace.append(direct_note)
+            if direct is not None:
+                qres, v, y = direct, None, None
+                prof["direct_steps"] += 1
+                trace.append(("direct", dinfo, 0))
+            elif not composite_mode:
                 qres, v, y = run(qp, Px, jnz, q, lo_g, up_g, lo_x, up_x, nu, ws_x, ws_y, upd)
             relaxed = False
             restoration_step = None
@@ -1093,8 +1406,18 @@ class SqpOsqpBackend(Backend):
                         corr = gt - jd
                         q_s = q_for(lbg - corr)
                         Jfull_s = Jfull
-                        qs, _, _ = qp.solve(Px, jnz, q_s, lbg - corr, ubg - corr, lo_x,
-                                            up_x, nu, v, y, upd)
+                        if direct is not None:  # same factorisation, new right-hand side
+                            td = time.perf_counter()
+                            qs, _, _ = kkt.solve(
+                                hnz, gn_phase, gf, jnz, lbg - corr, ubg - corr, lo_x, up_x,
+                                direct.act_x, direct.act_g,
+                                max_tries=self.direct_max_tries, delta0=delta_d)
+                            prof["direct"] += time.perf_counter() - td
+                            if qs is None:
+                                qs = _QPResult(False, "direct failed", d, y_g, y_x, 0, 0.0)
+                        else:
+                            qs, _, _ = qp.solve(Px, jnz, q_s, lbg - corr, ubg - corr, lo_x,
+                                                up_x, nu, v, y, upd)
                         prof["qp"] += qs.time
                         prof["qp_iters"] += qs.iters
                         qp_it += qs.iters
@@ -1172,7 +1495,7 @@ class SqpOsqpBackend(Backend):
                 if gn_short >= self.gn_switch_iters:
                     gn_phase = False
             # ---- regularisation update: shrink after full steps, grow after short ones
-            elif self.convexify_mode == "finsler":
+            elif self.convexify_mode == "finsler" and direct is None:
                 sc = max(1.0, float(np.abs(hnz).max(initial=0.0)))
                 if alpha >= 1.0 and not (soc_used and self.soc_keeps_delta):
                     fin["delta"] = fin["delta"] / self.delta_decrease
@@ -1210,6 +1533,8 @@ class SqpOsqpBackend(Backend):
             stall = 0
 
         wall = time.perf_counter() - t0
+        if kkt is not None:
+            prof["direct_factorisations"] = kkt.n_fact - fact0
         viol = max(bound_violation(g, lbg, ubg), bound_violation(x, lbx, ubx))
         prof["total"] = wall
         if self.verbose:
