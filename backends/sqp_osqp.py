@@ -605,7 +605,7 @@ class _DirectKKT:
         return out
 
     def solve(self, hnz, gn, gf, jnz, lo_g, up_g, lo_x, up_x, act_x, act_g, *,
-              max_tries=4, max_delta_trials=12, delta_max=1e10, refine=5, rtol=1e-9,
+              max_tries=4, max_delta_trials=12, delta_max=1e10, refine=50, rtol=1e-9,
               delta0=0.0, mult_max=1e8):
         """act_x / act_g: -1 lower active, +1 upper active, 0 inactive (equalities and fixed
         variables are always active).  Returns (_QPResult or None, delta, info str)."""
@@ -672,11 +672,14 @@ class _DirectKKT:
             K0 = sp.csc_matrix((Kx, self.indices, self.indptr), shape=(n + m, n + m))
             K0 = K0 + sp.diags(np.concatenate([np.zeros(n), np.where(row_on, eps, 0.0)]))
             z = lu.solve(rhs)
-            for _ in range(refine):
+            last = np.inf
+            for _ in range(refine):  # (solves are cheap next to the factorisation)
                 res = rhs - K0 @ z
-                if not np.isfinite(res).all() or \
-                        float(np.abs(res).max(initial=0.0)) <= 1e-2 * rtol * min(gscale, bscale):
+                rn = float(np.abs(res).max(initial=0.0))
+                if not np.isfinite(rn) or rn <= 1e-2 * rtol * min(gscale, bscale) \
+                        or rn > 0.5 * last:
                     break
+                last = rn
                 z = z + lu.solve(res)
             d = z[:n]
             y_g = np.where(row_on, z[n:], 0.0)

@@ -1,15 +1,19 @@
 """sqp-osqp against IPOPT on the gait identification NLP (issue #6).
 
 The pieces of the shared benchmark problem (start gains, cropping, least-squares residuals
-that enable Gauss-Newton). The comparison itself on the 10-s identification is measured by
-``bench/backends.py --problems gait-id``: sqp-osqp does not reach IPOPT's optimum there yet
-(it ends in a different local minimum), so no test claims it.
+that enable Gauss-Newton), and a slow comparison on a 2-s crop. From the benchmark's x0 the
+two solvers end in *different* local minima of this nonconvex NLP (sqp-osqp's is lower, on
+the 2-s crop and on the 10-s problem of ``bench/backends.py --problems gait-id``); the slow
+test checks what can be checked: each solver confirms the other's optimum (IPOPT
+warm-started at sqp-osqp's point stays there; sqp-osqp started at IPOPT's x converges to
+IPOPT's optimum), to 1e-6 in the objective and 1e-4 in the gains.
 """
 
 import casadi as ca
 import numpy as np
 import pytest
 
+from backends import Status, get_backend
 from pinid import benchmark as B
 from pinid.identification import tracking_objective
 from pinid.synthetic import TRUE_GAINS
@@ -54,3 +58,36 @@ def _trial(participant, n, rng):
     events = {side: GaitEvents(np.array([0.1]), np.array([0.3])) for side in ("r", "l")}
     return Trial(participant, np.linspace(0.0, 0.4, n), np.full(n, 1.2),
                  0.1 * rng.standard_normal((n, 9)), events)
+
+
+def _agree(problem, a, b):
+    fa, fb = a.objective, b.objective
+    ga, gb = B.gains_of(problem, a.x), B.gains_of(problem, b.x)
+    assert abs(fa - fb) <= 1e-6 * abs(fa), (fa, fb)
+    assert np.all(np.abs(ga - gb) <= 1e-4 * np.abs(ga)), (ga, gb)
+
+
+@pytest.mark.slow
+def test_sqp_and_ipopt_confirm_each_others_optimum_2s(request):
+    if "slow" not in (request.config.getoption("markexpr", "") or ""):
+        pytest.skip("slow: select with -m slow")
+    problem = B.identification_benchmark(2.0)
+    nlp = problem.nlp
+    ipopt = get_backend("ipopt").solve(nlp)
+    assert ipopt.converged, ipopt.message
+    sqp = get_backend("sqp-osqp", **B.SQP_OPTIONS)
+
+    # from the benchmark's x0: converged on the scaled KKT test (not the acceptable level)
+    res = sqp.solve(nlp)
+    assert res.status is Status.CONVERGED and "acceptable" not in res.message, res.message
+    assert res.constraint_violation <= 1e-6
+    assert res.stats["profile"]["direct_steps"] > 0  # the direct KKT path did the work
+    # ... a KKT point that IPOPT, warm-started there, accepts at once
+    check = get_backend("ipopt").solve(nlp, x0=res.x, lam_g0=res.lam_g, lam_x0=res.lam_x)
+    assert check.converged and check.iterations <= 3, (check.message, check.iterations)
+    _agree(problem, check, res)
+
+    # from IPOPT's optimum (x only, no multipliers) sqp-osqp converges to that optimum
+    back = sqp.solve(nlp, x0=ipopt.x)
+    assert back.status is Status.CONVERGED and "acceptable" not in back.message, back.message
+    _agree(problem, ipopt, back)
