@@ -1063,6 +1063,7 @@ class SqpOsqpBackend(Backend):
             kkt = model.kkt()
             kkt.delta_last = 0.0  # each solve starts afresh (repeatable)
             fact0 = kkt.n_fact
+        prof["build"] = time.perf_counter() - t0  # CasADi functions, patterns (first solve)
         status, message = None, ""
 
         te = time.perf_counter()

@@ -113,14 +113,18 @@ def print_table(rows):
     prof_rows = [r for r in rows if r["profile"]]
     if prof_rows:
         print("\nsqp-osqp time split [s] (best run):")
-        keys = ["eval", "hess", "convexify", "qp", "line_search", "kkt", "total"]
+        keys = ["build", "eval", "hess", "convexify", "direct", "qp", "line_search", "kkt",
+                "total"]
         print(f"{'problem':10s} {'N':>5s} " + " ".join(f"{k:>11s}" for k in keys)
-              + f" {'qp_iters':>9s}")
+              + f" {'qp_iters':>9s} {'direct':>7s} {'fallbk':>7s}")
         for r in prof_rows:
             p = r["profile"]
             print(f"{r['problem'][:10]:10s} {r['size']:5d} "
                   + " ".join(f"{p.get(k, 0.0):11.4f}" for k in keys)
-                  + f" {p.get('qp_iters', 0):9d}")
+                  + f" {p.get('qp_iters', 0):9d} {p.get('direct_steps', 0):7d}"
+                  f" {p.get('direct_fallbacks', 0):7d}")
+        print("(build: CasADi functions and patterns, in the first solve; direct: KKT solves "
+              "of the equality QP, 'direct' steps taken, 'fallbk' handed to OSQP)")
 
 
 def main(argv=None):
