@@ -15,6 +15,11 @@ QP at iterate x with multipliers lam (CasADi sign convention, L = f + lam_g'g + 
   (E selects bounded variables) have fixed sparsity patterns with structural zeros kept,
   so every ``update(Px=..., Ax=...)`` has the same lengths.  Primal and dual warm starts,
   accuracy tightened with the KKT error, polishing near the end.
+* Direct KKT acceleration (equality-constrained NLPs with bounds): the QP restricted to a
+  guessed active set is solved by one sparse LDU of its KKT matrix with IPOPT-style inertia
+  correction (P = H + delta I, convex on the active constraints' null space); the answer is
+  taken only if the QP's KKT conditions hold (every bound, multiplier signs), else OSQP
+  solves the QP as above.
 * Globalisation: l1 merit line search (Byrd-Nocedal-Waltz penalty update) with a
   second-order correction.  Infeasible linearisations: composite step (Gauss-Newton normal
   step, optimality QP with bounds relaxed by its residual), Levenberg-Marquardt
@@ -757,6 +762,9 @@ class SqpOsqpBackend(Backend):
         ``qp_eps_min`` bound the adaptive QP accuracy; ``polish_below`` enables polishing
         once the KKT error is below it.  verbose : per-iteration log.  expand : expand MX
         Functions to SX.  max_wall_time : seconds.
+    direct_qp : try the direct KKT solve of the QP on the guessed active set first (NLPs
+        whose g rows are all equalities); ``direct_max_tries`` active-set corrections
+        before OSQP takes over.
     """
 
     name = "sqp-osqp"
