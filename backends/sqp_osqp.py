@@ -1404,7 +1404,9 @@ class SqpOsqpBackend(Backend):
             if dphi >= 0:
                 dphi = -1e-12 * max(1.0, abs(phi0))
             soc_used = False
-            roundoff = 10.0 * np.finfo(float).eps * max(1.0, abs(phi0))  # IPOPT-like relaxation
+            # IPOPT-like relaxation, scaled by the rounding noise of f and ||viol||_1 (sums of
+            # ~n terms), so that Newton steps near the solution are not refused for noise
+            roundoff = 10.0 * np.finfo(float).eps * max(1.0, abs(phi0)) * np.sqrt(max(n, 1))
             while alpha >= self.alpha_min:
                 xt = np.clip(x + alpha * d, lbx, ubx)
                 ft, gt = model.fg(xt)
