@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .anthropometry import Participant
+from .closed_loop import TORQUE_KNOT_INTERVAL
 from .controller import Gains
 from .identification import identification_problem
 from .model import GaitModel
@@ -60,7 +61,9 @@ def reference_trial(progress: bool = False) -> Trial:
     """The 10-s synthetic trial (made once, then read from the cache folder)."""
     if "trial" in _CACHE:
         return _CACHE["trial"]
-    path = cache_dir() / f"synthetic_S1_{SPEED_MPS:.1f}mps_{DURATION_S:.0f}s_seed{SEED}.json"
+    # The name carries what shapes the trial, so a cache made by an older generator is not reused.
+    path = cache_dir() / (f"synthetic_S1_{SPEED_MPS:.1f}mps_{DURATION_S:.0f}s_seed{SEED}"
+                          f"_knots{TORQUE_KNOT_INTERVAL}.json")
     if path.exists():
         trial = load_trial(path)
     else:
