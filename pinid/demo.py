@@ -69,7 +69,7 @@ def run_demo(out_dir: Path) -> dict:
     # capped so the demo stays within minutes; a capped start is reported as such
     backend = get_backend("ipopt", max_iter=DEMO_MAX_ITERATIONS)
     result = identify(made.trial, backend=backend, starts=len(starts), seed=1, model=model,
-                      initial_gains=starts, progress=True)
+                      initial_gains=starts, progress=True, workers=2)
     result.trial_file = str(trial_path.resolve())
     result_path = result.save(out_dir / "result.json")
     print_identification(result)

@@ -3,10 +3,21 @@
 Find the gains P = [P1, P2, Kp_hip, Kd_hip, Kp_knee, Kd_knee] and the open-loop torques that make
 the closed-loop model reproduce a trial's six leg joint angles: backward-Euler collocation
 (:mod:`pinid.closed_loop`) with objective 0.99 · mean squared angle error (deg²) + 0.01 · 1e-4 ·
-mean squared open-loop torque (N² m²) + 0.1 · mean squared open-loop torque rate ((kN m/s)²,
-a smoothness prior not in the paper: without it the free stance torques fit the measurement
-noise), solved from K random starts on any NLP backend. Each start first solves an open-loop
-problem against the data low-passed at 6 Hz, for a smooth start of the closed loop.
+mean squared open-loop torque (N² m²), solved from K random starts on any NLP backend.
+
+Three choices go beyond the paper (:class:`IdentificationSettings`; each can be switched back),
+all measured on synthetic 10-s trials with 0.5° noise:
+
+- open-loop torques piecewise linear with knots every 5 nodes (0.1 s) instead of free at every
+  node. With one torque per node the fit follows the noise (tracking RMS 0.30° < 0.50° noise,
+  started at the exact truth) and the PD gains come out 16–38 % off: estimator bias. With knots
+  the same solve ends at RMS 0.465° with every gain within 10 %.
+- the model's contact phases follow the trial's gait events (vertical load above the detection
+  threshold at stance nodes, below it in swing). Without them, starts from the data land in
+  minima where the swing foot touches down early or late (knee 6–9° off at touchdown).
+- each start solves two stages first: an open-loop fit (smooth per-node torques) to the data
+  low-passed at 6 Hz, then the closed loop with the gains fixed at the start's values. Only
+  then are the gains freed.
 """
 
 from __future__ import annotations

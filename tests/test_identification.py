@@ -1,10 +1,10 @@
 """End-to-end identification on synthetic trials with known gains (slow; run by .ci/run).
 
-Asserted: the best of three starts 30–50 % off the truth recovers P1 and P2 within 3 % and
-fits with R² ≥ 0.99 (measured on F1: P1 +2.0 %, P2 −0.4 %; the issue's target is 2 %). The PD
-gains are printed beside the truth but not asserted: on 10-s trials with 0.5° noise the fit
-follows part of the noise (tracking RMS below the noise level) and the PD gains come out
-10–100 % off, the knee's often at a bound — the issue's 10 % target for them is not met.
+Two participants, 10 s at 1.2 m/s, 0.5° noise. Asserted: the best of three starts 30–50 % off
+the truth recovers P1 and P2 within 2 % and the four PD gains within 10 %, fitting with
+R² ≥ 0.99. The knee gains are the least certain (measured on S1: −8.3 % and −9.1 %, the same
+values as a solve started at the exact truth, i.e. the estimator's own error for this noise
+draw, not a poor local minimum).
 """
 
 import pytest
@@ -45,7 +45,9 @@ def test_foot_placement_gains_recovered_from_wrong_starts(synthetic):
     truth = TRUE_GAINS.to_dict()
     errors = {n: (best.gains[n] - truth[n]) / truth[n] for n in GAIN_NAMES}
     print({n: f"{100 * e:+.1f} %" for n, e in errors.items()})
-    assert abs(errors["P1"]) < 0.03 and abs(errors["P2"]) < 0.03, errors
+    assert abs(errors["P1"]) < 0.02 and abs(errors["P2"]) < 0.02, errors
+    for name in ("Kp_hip", "Kd_hip", "Kp_knee", "Kd_knee"):
+        assert abs(errors[name]) < 0.10, (name, errors)
     assert best.r2 >= 0.99
     assert result.to_dict()["truth"]["gains"] == truth
 
