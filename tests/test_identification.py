@@ -35,7 +35,7 @@ def synthetic(request, tmp_path_factory):
 
 def test_foot_placement_gains_recovered_from_wrong_starts(synthetic):
     model, trial = synthetic
-    result = identify(trial, starts=3, seed=1, model=model, initial_gains=WRONG, workers=2)
+    result = identify(trial, starts=3, seed=1, model=model, initial_gains=WRONG, workers=3)
     for start in result.starts:
         print(start.seed, start.status, f"RMS {start.rms_deg:.3f}°",
               {n: f"{100 * (start.gains[n] / TRUE_GAINS.to_dict()[n] - 1):+.1f} %"
