@@ -5,6 +5,11 @@ closed-loop collocation with the six gains free, on a synthetic trial of the ref
 (1.80 m, 75 kg, 1.2 m/s, seed 1), from x0 = the IPOPT stage-0 solution with the gains at a
 fixed start 30-50 % off the truth. Every backend then solves the same NLP from the same x0.
 
+It is the *paper's* formulation (:data:`SETTINGS`: one open-loop torque per node, no contact
+constraints, a torque-rate prior 0.1, no fixed-gain stage) on a trial whose open-loop torques
+are free per node — the problem sqp-osqp was developed on. On pinid's default formulation
+(knotted torques, contact-phase rows) sqp-osqp does not converge yet (measured in issue #6).
+
 The 10-s synthetic trial takes about two minutes to make; it is cached as JSON in
 ``$PINID_BENCH_CACHE`` (default ``$TMPDIR/pinid-bench``, i.e. ``/tmp/pinid-bench``). Shorter
 problems crop the first seconds of that trial.
@@ -20,9 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from .anthropometry import Participant
-from .closed_loop import TORQUE_KNOT_INTERVAL
 from .controller import Gains
-from .identification import identification_problem
+from .identification import IdentificationSettings, identification_problem
 from .model import GaitModel
 from .swing_path import SwingPath
 from .trial import GaitEvents, Trial, load_trial, save_trial
@@ -40,6 +44,10 @@ START_GAINS = Gains(P1=1.05, P2=0.425, Kp_hip=1800.0, Kd_hip=105.0, Kp_knee=560.
 # stall, then the exact Hessian; accurate QPs, always polished; a wall-time cap.
 SQP_OPTIONS = {"hessian": "gn-exact", "qp_eps_max": 1e-5, "qp_eps_min": 1e-8,
                "polish_below": 1e9, "max_wall_time": 900.0}
+
+SETTINGS = IdentificationSettings(torque_knot_interval=None, contact_margin_bw=None,
+                                  torque_rate_weight=0.1, fixed_gain_stage=False)
+TRIAL_KNOT_INTERVAL = None  # the synthetic walker's open-loop torques: free per node
 
 _CACHE: dict = {}
 
@@ -63,7 +71,7 @@ def reference_trial(progress: bool = False) -> Trial:
         return _CACHE["trial"]
     # The name carries what shapes the trial, so a cache made by an older generator is not reused.
     path = cache_dir() / (f"synthetic_S1_{SPEED_MPS:.1f}mps_{DURATION_S:.0f}s_seed{SEED}"
-                          f"_knots{TORQUE_KNOT_INTERVAL}.json")
+                          f"_knots{TRIAL_KNOT_INTERVAL}.json")
     if path.exists():
         trial = load_trial(path)
     else:
@@ -73,7 +81,8 @@ def reference_trial(progress: bool = False) -> Trial:
             print(f"making the {DURATION_S:.0f}-s synthetic trial (cached in {path}) ...",
                   flush=True)
         trial = make_synthetic_trial(reference_model(), PARTICIPANT, SPEED_MPS, DURATION_S,
-                                     seed=SEED, progress=progress).trial
+                                     seed=SEED, progress=progress,
+                                     torque_knot_interval=TRIAL_KNOT_INTERVAL).trial
         save_trial(trial, path)
     _CACHE["trial"] = trial
     return trial
@@ -102,7 +111,7 @@ def identification_benchmark(seconds: float = DURATION_S, progress: bool = False
         path = SwingPath.from_dict(trial.truth["swing_path"])
         problem, _, _ = identification_problem(trial, reference_model(), path, seed=SEED,
                                                initial_gains=START_GAINS,
-                                               stage0_backend="ipopt")
+                                               stage0_backend="ipopt", settings=SETTINGS)
         _CACHE[key] = problem
     return _CACHE[key]
 
