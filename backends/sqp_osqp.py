@@ -189,21 +189,7 @@ class _Model:
             jt_rows = np.asarray(jsp.row(), dtype=np.int64)
             rows.append(jt_rows)
             cols.append(jt_cols)
-        r = np.concatenate(rows)
-        c = np.concatenate(cols)
-        pat = sp.csc_matrix((np.ones(r.size), (r, c)), shape=(n, n))
-        pat.sum_duplicates()
-        pat.sort_indices()
-        self.P_indptr = pat.indptr.astype(np.int64)
-        self.P_indices = pat.indices.astype(np.int64)
-        nnz_p = pat.indices.size
-        poslab = _Lookup(sp.csc_matrix(
-            (np.arange(1, nnz_p + 1, dtype=np.int64), self.P_indices, self.P_indptr),
-            shape=(n, n),
-        ))
-
-        def pos(rr, cc):
-            return poslab(rr, cc) - 1
+        self.P_indptr, self.P_indices, pos = _pattern(rows, cols, n)
 
         self.P_diag_pos = pos(np.arange(n), np.arange(n))
         self.h_all_pos = pos(h_rows, h_cols)
@@ -224,7 +210,7 @@ class _Model:
         ]
         self.h_shift_idx = h_shift
         self.h_shift_pos = pos(h_rows[h_shift], h_cols[h_shift])
-        self.nnz_p = nnz_p
+        self.nnz_p = self.P_indices.size
         self.nnz_h = nnz_h
         self.gn_pos = None
         if self.fun_gn is not None:
@@ -326,6 +312,23 @@ class _Model:
         if reg:
             Px[self.P_diag_pos] += reg
         return Px, n_mod
+
+
+def _pattern(rows: list, cols: list, size: int):
+    """CSC pattern (indptr, indices) of the union of (rows, cols) entries in a size × size
+    matrix, and ``pos(r, c)``: the position of entry (r, c) in the pattern's data array."""
+    r, c = np.concatenate(rows), np.concatenate(cols)
+    pat = sp.csc_matrix((np.ones(r.size), (r, c)), shape=(size, size))
+    pat.sum_duplicates()
+    pat.sort_indices()
+    indptr, indices = pat.indptr.astype(np.int64), pat.indices.astype(np.int64)
+    lookup = _Lookup(sp.csc_matrix(
+        (np.arange(1, indices.size + 1, dtype=np.int64), indices, indptr), shape=(size, size)))
+
+    def pos(rr, cc):
+        return lookup(rr, cc) - 1
+
+    return indptr, indices, pos
 
 
 class _Lookup:
@@ -534,20 +537,8 @@ class _DirectKKT:
             goff = self.g_r != self.g_c
             rows += [self.g_r, self.g_c[goff]]
             cols += [self.g_c, self.g_r[goff]]
-        r = np.concatenate(rows)
-        c = np.concatenate(cols)
-        pat = sp.csc_matrix((np.ones(r.size), (r, c)), shape=(N, N))
-        pat.sum_duplicates()
-        pat.sort_indices()
-        self.indptr = pat.indptr.astype(np.int64)
-        self.indices = pat.indices.astype(np.int64)
+        self.indptr, self.indices, pos = _pattern(rows, cols, N)
         self.nnz = self.indices.size
-        lab = _Lookup(sp.csc_matrix(
-            (np.arange(1, self.nnz + 1, dtype=np.int64), self.indices, self.indptr),
-            shape=(N, N)))
-
-        def pos(rr, cc):
-            return lab(rr, cc) - 1
 
         self.pos_h = pos(hr, hc)
         self.pos_ht = pos(hc[off], hr[off])
