@@ -50,9 +50,9 @@ RESULT_FORMAT = "pinid-identification-result"
 TRACKING_WEIGHT = 0.99
 TORQUE_WEIGHT = 0.01 * 1e-4
 TORQUE_RATE_WEIGHT = 0.0
-"""Weight of the mean squared open-loop torque rate ((kN m/s)²): the smoothness prior that stops
-the free stance torques from fitting measurement noise (see
-:func:`~pinid.closed_loop.masked_torque_rate`)."""
+"""Default weight of the mean squared open-loop torque rate ((kN m/s)², see
+:func:`~pinid.closed_loop.masked_torque_rate`): 0, because the knotted torques already cannot
+follow the noise; 0.1 suited the paper's per-node torques (session-2 measurement)."""
 STAGE0_CUTOFF_HZ = 6.0
 CONTACT_MARGIN_BW = 0.0
 FIXED_GAIN_STAGE = True
