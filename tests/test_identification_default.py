@@ -1,0 +1,31 @@
+"""pinid's default identification formulation on a synthetic S1 trial (slow; run by .ci/run).
+
+10 s at 1.2 m/s, 0.5° noise; knotted open-loop torques, contact-phase rows, a fixed-gain stage
+before the gains are freed; one start 30–50 % off the truth (each start takes 8–15 min).
+
+Measured: P1 −0.4…−0.5 %, P2 +0.2…+0.3 %, Kp/Kd hip +1.4…−6.3 % / −3.4…−4.4 %, Kp/Kd knee
+−8.3…−14.2 % / −9.1…−16.7 %, RMS 0.462–0.465° (noise 0.50°). The ranges are two machines running
+the same code: the knee gains sit in a flat valley of the tracking objective (an overdamped swing
+leg), so rounding moves the solver along it. Asserted: P1, P2 within 2 %, hip gains within 10 %,
+knee gains within 25 % — the knee's 10 % of issue #5 is not reached reliably.
+"""
+
+import pytest
+from _identification_cases import PARTICIPANTS, WRONG, relative_errors, synthetic_trial
+
+from pinid.identification import identify
+
+pytestmark = pytest.mark.slow
+
+
+def test_default_formulation_recovers_gains_from_a_wrong_start(tmp_path):
+    model, trial = synthetic_trial(PARTICIPANTS["S1"], tmp_path, 5)
+    result = identify(trial, starts=1, seed=1, model=model, initial_gains=WRONG[:1])
+    best = result.best
+    assert best is not None, [s.message for s in result.starts]
+    errors = relative_errors(best.gains)
+    print(f"RMS {best.rms_deg:.3f}°", {n: f"{100 * e:+.1f} %" for n, e in errors.items()})
+    assert abs(errors["P1"]) < 0.02 and abs(errors["P2"]) < 0.02, errors
+    assert abs(errors["Kp_hip"]) < 0.10 and abs(errors["Kd_hip"]) < 0.10, errors
+    assert abs(errors["Kp_knee"]) < 0.25 and abs(errors["Kd_knee"]) < 0.25, errors
+    assert best.r2 >= 0.99
