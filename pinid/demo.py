@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from .anthropometry import table1_participant
+from .anthropometry import Participant
 from .controller import Gains
 from .conventions import GRAVITY_MPS2
 from .urdf import write_urdf
@@ -13,6 +13,9 @@ from .urdf import write_urdf
 DEMO_SPEED_MPS = 1.2
 DEMO_DURATION_S = 6.0
 DEMO_MAX_ITERATIONS = 500
+DEMO_PARTICIPANT = Participant(height_m=1.80, mass_kg=75.0, name="S1", sex="male")
+"""A generic participant whose predictive gait is a heel-to-toe walk (Table 1's F1 and M3
+toe-walk in a crouch at 1.2 m/s, see :mod:`pinid.periodic`; their gains identify worse)."""
 
 
 def _segment_table(participant) -> None:
@@ -41,7 +44,7 @@ def run_demo(out_dir: Path) -> dict:
 
     start = time.perf_counter()
     out_dir.mkdir(parents=True, exist_ok=True)
-    participant = table1_participant("F1")
+    participant = DEMO_PARTICIPANT
     _segment_table(participant)
     urdf_path = write_urdf(participant, out_dir / f"{participant.name}.urdf")
     model = GaitModel.from_urdf(urdf_path)

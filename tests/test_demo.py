@@ -13,7 +13,7 @@ def test_demo_writes_every_output(tmp_path):
                          capture_output=True, text=True, cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-3000:]
     folder = tmp_path / "demo"
-    for name in ("F1.urdf", "trial.json", "result.json", "replay.html"):
+    for name in ("S1.urdf", "trial.json", "result.json", "replay.html"):
         assert (folder / name).stat().st_size > 0, name
     result = json.loads((folder / "result.json").read_text())
     assert len(result["starts"]) == 2 and result["truth"]["gains"]["P1"] == 0.7
