@@ -190,10 +190,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``pinid`` console command; returns the exit code."""
+    from backends import UnknownBackendError, get_backend
+
     args = build_parser().parse_args(argv)
     try:
+        if getattr(args, "backend", None) is not None:
+            get_backend(args.backend)  # a misspelt name fails now, not after minutes of work
         return args.func(args)
-    except PinidError as error:
+    except (PinidError, UnknownBackendError) as error:
         print(f"pinid: error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

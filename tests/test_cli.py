@@ -37,3 +37,12 @@ def test_bad_input_is_one_line_and_nonzero(tmp_path, args, field):
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and field in lines[0], out.stderr
     assert not target.exists() and not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("command", [["identify", "trial.json"], ["synth", "--participant", "F1"]])
+def test_unknown_backend_is_one_line_listing_the_known_ones(tmp_path, command):
+    out = run(*command, "--backend", "snopt", "-o", "out.json", cwd=tmp_path)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "snopt" in lines[0] and "ipopt, sqp-osqp" in lines[0], out.stderr
+    assert not list(tmp_path.iterdir())
