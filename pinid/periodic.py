@@ -6,7 +6,8 @@ its start (walking in place on the treadmill: average speed zero in the treadmil
 half-cycle duration is fixed from the typical cadence at the speed (or left free on request).
 Objective: mean squared joint torque plus small acceleration, GRF-rate and foot-slip penalties.
 The start is a sinusoidal guess; higher speeds are reached by continuation, each solve
-warm-starting the next.
+warm-starting the next, and compared with one solve straight from the guess (the lower-effort
+converged gait is kept).
 """
 
 from __future__ import annotations
@@ -207,19 +208,37 @@ def periodic_gait(
     continuation_steps: int = 4,
     backend="ipopt",
     progress: bool = False,
+    direct_start: bool = True,
 ) -> PeriodicGait:
     """Periodic gait at ``belt_speed_mps`` by continuation from slow walking.
 
-    Raises :class:`PinidError` if the final solve does not converge.
+    With ``direct_start`` the gait is also solved once from the sinusoidal guess at the target
+    speed, and the converged solve of lower objective is kept: the continuation alone leads
+    some bodies (Table 1's F1 and M3 at 1.2 m/s) into a crouched toe-walk on the ankle's
+    plantarflexion limit, about 12 % more effort than the heel-to-toe gait the direct solve
+    finds. ``info["start"]`` says which start won. Raises :class:`PinidError` if neither
+    converges.
     """
     speeds = np.linspace(0.4, belt_speed_mps, continuation_steps) if belt_speed_mps > 0.4 \
         else [belt_speed_mps]
     gait, start = None, time.perf_counter()
+
+    def report(label, solved):
+        if progress:
+            print(f"  periodic gait {label} {solved.belt_speed_mps:.2f} m/s: {solved.status}, "
+                  f"{solved.iterations} it, {solved.wall_time_s:.1f} s, objective "
+                  f"{solved.info['objective']:.4f}, cadence {solved.cadence_steps_per_min:.0f}/min")
+
     for speed in speeds:
         gait = solve_periodic_gait(model, float(speed), nodes, gait, backend)
-        if progress:
-            print(f"  periodic gait {speed:.2f} m/s: {gait.status}, {gait.iterations} it, "
-                  f"{gait.wall_time_s:.1f} s, cadence {gait.cadence_steps_per_min:.0f}/min")
+        report("(continuation)", gait)
+    gait.info["start"] = "continuation"
+    if direct_start and len(speeds) > 1:
+        direct = solve_periodic_gait(model, float(belt_speed_mps), nodes, None, backend)
+        report("(direct)", direct)
+        direct.info["start"] = "direct"
+        candidates = [g for g in (gait, direct) if g.status == "converged"] or [gait]
+        gait = min(candidates, key=lambda g: g.info["objective"])
     if gait.status != "converged":
         raise PinidError(f"periodic gait at {belt_speed_mps} m/s did not converge "
                          f"({gait.status}: {gait.info['message']})")

@@ -1,8 +1,9 @@
-"""Predictive periodic gait (slow: three IPOPT continuations, about a minute each)."""
+"""Predictive periodic gait (slow: IPOPT continuations and direct solves, about a minute each)."""
 
 import numpy as np
 import pytest
 
+from pinid import table1_participant, write_urdf
 from pinid.conventions import GRAVITY_MPS2
 from pinid.model import GaitModel
 from pinid.periodic import mirror, periodic_gait, periodic_trial
@@ -31,3 +32,17 @@ def test_periodic_gaits_are_human_like(model, reference_participant):
         for side in ("r", "l"):
             assert len(trial.events[side].heel_strike_s) >= 2  # the foot lifts and lands
     assert cadences[0] < cadences[1] < cadences[2]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["F1", "M3"])
+def test_table1_bodies_walk_heel_to_toe(name, tmp_path):
+    """The continuation alone ends F1 and M3 in a crouched toe-walk (ankle 36–50°, on its
+    plantarflexion limit; knee never below 22° for F1) at about 12 % more effort."""
+    participant = table1_participant(name)
+    model = GaitModel.from_urdf(write_urdf(participant, tmp_path / f"{name}.urdf"))
+    gait = periodic_gait(model, 1.2)
+    assert gait.info["start"] == "direct"
+    ankle, knee = np.degrees(gait.q[5]), np.degrees(gait.q[4])
+    assert ankle.min() < -15.0 and ankle.max() < 20.0  # dorsiflexed in stance, off the limit
+    assert knee.min() < 10.0  # the stance knee straightens
