@@ -14,8 +14,7 @@ DEMO_SPEED_MPS = 1.2
 DEMO_DURATION_S = 6.0
 DEMO_MAX_ITERATIONS = 500
 DEMO_PARTICIPANT = Participant(height_m=1.80, mass_kg=75.0, name="S1", sex="male")
-"""A generic participant whose predictive gait is a heel-to-toe walk (Table 1's F1 and M3
-toe-walk in a crouch at 1.2 m/s, see :mod:`pinid.periodic`; their gains identify worse)."""
+"""A generic 1.80 m, 75 kg man (the body of the benchmark and of the S1 identification test)."""
 
 
 def _segment_table(participant) -> None:

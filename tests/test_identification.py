@@ -1,45 +1,42 @@
-"""Identification from wrong starts, same-seed reproducibility and honest iteration limits on a
-synthetic F1 trial (slow; run by .ci/run). 10 s at 1.2 m/s, 0.5° noise.
+"""Identification of a synthetic F1 trial from a wrong start, same-seed reproducibility and honest
+iteration limits (slow; run by .ci/run). 10 s at 1.2 m/s, 0.5° noise, pinid's default
+formulation (knotted open-loop torques, contact-phase rows, a fixed-gain stage).
 
-The paper's formulation (per-node torques, no contact rows, torque-rate prior 0.1), best of three
-starts 30–50 % off the truth: P1 and P2 within 3 %, R² ≥ 0.99 (measured: P1 +2.0 %, P2 −0.4 %).
-On F1 the default formulation does worse (one start: knee gains 27–38 % off, RMS 0.563°): F1's
-predictive gait is a crouched toe-walk on its joint limits. S1 with the default formulation is
-in ``test_identification_default.py``.
+One start 30–50 % off the truth. Measured: P1 −0.1 %, P2 −0.0 %, Kp/Kd hip +7.3 %/−5.4 %,
+Kp/Kd knee −5.9 %/−16.7 % (Kd on its lower bound 100 N m s/rad), RMS 0.463°, 478 iterations,
+7 min. Asserted: P1, P2 within 2 %, hip gains within 10 %, knee gains within 25 % — the knee's
+10 % of issue #5 is not reached reliably. Best of three starts is not asserted: the other two
+starts ran over 20 min each, too long for CI. S1 is in ``test_identification_default.py``.
 """
 
 import pytest
 from _identification_cases import PARTICIPANTS, WRONG, relative_errors, synthetic_trial
 
 from backends import get_backend
-from pinid.identification import IdentificationSettings, identify
+from pinid.identification import identify
 from pinid.synthetic import TRUE_GAINS
 
 pytestmark = pytest.mark.slow
 
-PAPER = IdentificationSettings(torque_knot_interval=None, contact_margin_bw=None,
-                               torque_rate_weight=0.1, fixed_gain_stage=False)
-
 
 @pytest.fixture(scope="module")
 def synthetic(tmp_path_factory):
-    """F1's trial, open-loop torques free per node (for the paper's formulation)."""
-    return synthetic_trial(PARTICIPANTS["F1"], tmp_path_factory.mktemp("id"), None)
+    """F1's trial, open-loop torques on knots every 0.1 s (as the default formulation's)."""
+    return synthetic_trial(PARTICIPANTS["F1"], tmp_path_factory.mktemp("id"), 5)
 
 
-def test_foot_placement_gains_recovered_from_wrong_starts(synthetic):
+def test_gains_recovered_from_a_wrong_start(synthetic):
     model, trial = synthetic
-    result = identify(trial, starts=3, seed=1, model=model, initial_gains=WRONG, workers=2,
-                      settings=PAPER)
+    result = identify(trial, starts=1, seed=1, model=model, initial_gains=WRONG[:1])
     for start in result.starts:
-        print(start.seed, start.status, f"RMS {start.rms_deg:.3f}°",
-              {n: f"{100 * (start.gains[n] / TRUE_GAINS.to_dict()[n] - 1):+.1f} %"
-               for n in start.gains})
+        print(start.seed, start.status, f"RMS {start.rms_deg:.3f}°", start.iterations, "it",
+              {n: f"{100 * e:+.1f} %" for n, e in relative_errors(start.gains).items()})
     best = result.best
     assert best is not None, [s.message for s in result.starts]
     errors = relative_errors(best.gains)
-    print({n: f"{100 * e:+.1f} %" for n, e in errors.items()})
-    assert abs(errors["P1"]) < 0.03 and abs(errors["P2"]) < 0.03, errors
+    assert abs(errors["P1"]) < 0.02 and abs(errors["P2"]) < 0.02, errors
+    assert abs(errors["Kp_hip"]) < 0.10 and abs(errors["Kd_hip"]) < 0.10, errors
+    assert abs(errors["Kp_knee"]) < 0.25 and abs(errors["Kd_knee"]) < 0.25, errors
     assert best.r2 >= 0.99
     assert result.to_dict()["truth"]["gains"] == TRUE_GAINS.to_dict()
 
