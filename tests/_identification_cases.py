@@ -25,3 +25,17 @@ def relative_errors(gains) -> dict[str, float]:
     """(identified − true) / true for each gain."""
     truth = TRUE_GAINS.to_dict()
     return {n: (gains[n] - truth[n]) / truth[n] for n in GAIN_NAMES}
+
+
+def assert_recovered_from_one_wrong_start(result) -> None:
+    """The measured guarantee of one default-formulation start: P1, P2 within 2 %, hip gains
+    within 10 %, knee gains within 25 % (their objective is flat), R² ≥ 0.99."""
+    best = result.best
+    assert best is not None, [s.message for s in result.starts]
+    errors = relative_errors(best.gains)
+    print(f"RMS {best.rms_deg:.3f}°, {best.iterations} it",
+          {n: f"{100 * e:+.1f} %" for n, e in errors.items()})
+    assert abs(errors["P1"]) < 0.02 and abs(errors["P2"]) < 0.02, errors
+    assert abs(errors["Kp_hip"]) < 0.10 and abs(errors["Kd_hip"]) < 0.10, errors
+    assert abs(errors["Kp_knee"]) < 0.25 and abs(errors["Kd_knee"]) < 0.25, errors
+    assert best.r2 >= 0.99

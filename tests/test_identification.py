@@ -5,12 +5,18 @@ formulation (knotted open-loop torques, contact-phase rows, a fixed-gain stage).
 One start 30–50 % off the truth. Measured: P1 −0.1 %, P2 −0.0 %, Kp/Kd hip +7.3 %/−5.4 %,
 Kp/Kd knee −5.9 %/−16.7 % (Kd on its lower bound 100 N m s/rad), RMS 0.463°, 478 iterations,
 7 min. Asserted: P1, P2 within 2 %, hip gains within 10 %, knee gains within 25 % — the knee's
-10 % of issue #5 is not reached reliably. Best of three starts is not asserted: the other two
-starts ran over 20 min each, too long for CI. S1 is in ``test_identification_default.py``.
+10 % of issue #5 is not reached reliably. Best of three starts is not asserted: of three starts,
+one took 11.5 CPU-min and one was still running after 32 — too long for CI. S1 is in
+``test_identification_default.py``.
 """
 
 import pytest
-from _identification_cases import PARTICIPANTS, WRONG, relative_errors, synthetic_trial
+from _identification_cases import (
+    PARTICIPANTS,
+    WRONG,
+    assert_recovered_from_one_wrong_start,
+    synthetic_trial,
+)
 
 from backends import get_backend
 from pinid.identification import identify
@@ -28,16 +34,7 @@ def synthetic(tmp_path_factory):
 def test_gains_recovered_from_a_wrong_start(synthetic):
     model, trial = synthetic
     result = identify(trial, starts=1, seed=1, model=model, initial_gains=WRONG[:1])
-    for start in result.starts:
-        print(start.seed, start.status, f"RMS {start.rms_deg:.3f}°", start.iterations, "it",
-              {n: f"{100 * e:+.1f} %" for n, e in relative_errors(start.gains).items()})
-    best = result.best
-    assert best is not None, [s.message for s in result.starts]
-    errors = relative_errors(best.gains)
-    assert abs(errors["P1"]) < 0.02 and abs(errors["P2"]) < 0.02, errors
-    assert abs(errors["Kp_hip"]) < 0.10 and abs(errors["Kd_hip"]) < 0.10, errors
-    assert abs(errors["Kp_knee"]) < 0.25 and abs(errors["Kd_knee"]) < 0.25, errors
-    assert best.r2 >= 0.99
+    assert_recovered_from_one_wrong_start(result)
     assert result.to_dict()["truth"]["gains"] == TRUE_GAINS.to_dict()
 
 

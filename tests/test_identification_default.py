@@ -12,7 +12,12 @@ starts) is in ``test_identification.py``.
 """
 
 import pytest
-from _identification_cases import PARTICIPANTS, WRONG, relative_errors, synthetic_trial
+from _identification_cases import (
+    PARTICIPANTS,
+    WRONG,
+    assert_recovered_from_one_wrong_start,
+    synthetic_trial,
+)
 
 from pinid.identification import identify
 
@@ -22,11 +27,4 @@ pytestmark = pytest.mark.slow
 def test_default_formulation_recovers_gains_from_a_wrong_start(tmp_path):
     model, trial = synthetic_trial(PARTICIPANTS["S1"], tmp_path, 5)
     result = identify(trial, starts=1, seed=1, model=model, initial_gains=WRONG[:1])
-    best = result.best
-    assert best is not None, [s.message for s in result.starts]
-    errors = relative_errors(best.gains)
-    print(f"RMS {best.rms_deg:.3f}°", {n: f"{100 * e:+.1f} %" for n, e in errors.items()})
-    assert abs(errors["P1"]) < 0.02 and abs(errors["P2"]) < 0.02, errors
-    assert abs(errors["Kp_hip"]) < 0.10 and abs(errors["Kd_hip"]) < 0.10, errors
-    assert abs(errors["Kp_knee"]) < 0.25 and abs(errors["Kd_knee"]) < 0.25, errors
-    assert best.r2 >= 0.99
+    assert_recovered_from_one_wrong_start(result)
