@@ -102,7 +102,8 @@ def _cmd_identify(args: argparse.Namespace) -> int:
 
 
 def print_identification(result) -> None:
-    """Recovered gains beside the truth (when the trial has one), one line per gain."""
+    """Recovered gains ± their standard error from the noise alone, beside the truth (when the
+    trial has one), one line per gain."""
     from .controller import GAIN_NAMES
 
     best = result.best
@@ -116,6 +117,9 @@ def print_identification(result) -> None:
           f"({len(result.similar_best)} similar best of {len(result.starts)})")
     for name in GAIN_NAMES:
         line = f"  {name:8s} {best.gains[name]:10.4g}"
+        standard_error = best.gain_standard_errors.get(name)
+        line += (f" ± {standard_error:<8.2g}" if standard_error is not None
+                 else " ± on bound" if name in best.gain_standard_errors else "")
         if name in truth:
             error = 100 * (best.gains[name] - truth[name]) / abs(truth[name])
             line += f"   truth {truth[name]:10.4g}   error {error:+6.2f} %"

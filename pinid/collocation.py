@@ -88,6 +88,13 @@ class Variables:
         return {name: x_raw[index] * scale for (name, _, _, _, _, scale), index in zip(
             self._blocks, self._order(), strict=True)}
 
+    def locate(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """(indices in the raw vector, scales) of block ``name``, flattened column-major."""
+        for (block, _, _, _, _, scale), index in zip(self._blocks, self._order(), strict=True):
+            if block == name:
+                return index.ravel(order="F"), scale.ravel(order="F")
+        raise KeyError(name)
+
     def _order(self) -> list[np.ndarray]:
         """Index matrix (rows × columns) of every block in the raw vector."""
         indices, cursor = [None] * len(self._blocks), 0

@@ -76,6 +76,9 @@ class StartResult:
     wall_time_s: float
     message: str
     r2_per_joint: dict[str, float] = field(default_factory=dict)
+    gain_standard_errors: dict[str, float | None] = field(default_factory=dict)
+    """Linearised standard error of each gain (its units) for white angle noise of the fit's
+    RMS (:func:`gain_standard_errors`); None for a gain on its bound."""
     q: np.ndarray | None = None
     grf: np.ndarray | None = None
 
@@ -178,6 +181,27 @@ def tracking_objective(trial: Trial, tracked, active: np.ndarray | None = None,
     return objective
 
 
+def gain_standard_errors(problem, x_raw, tracked_count: int, noise_deg: float
+                         ) -> dict[str, float | None]:
+    """Standard error of each identified gain (its own units) at the solution ``x_raw``.
+
+    Linearised least squares (:mod:`pinid.uncertainty`): white noise of ``noise_deg`` on every
+    tracked angle at every node, the states, torques and gains all free under the dynamics.
+    It says how far the noise alone can move each gain; a gain on its bound gets None.
+    """
+    from .uncertainty import least_squares_covariance
+
+    nlp = problem.nlp
+    index, scale = problem.variables.locate("gains")
+    nodes = problem.variables.nodes
+    noise = np.zeros(nlp.residuals.numel())
+    noise[:tracked_count * nodes] = np.sqrt(TRACKING_WEIGHT / (tracked_count * nodes)) * noise_deg
+    covariance = least_squares_covariance(nlp, x_raw, index, noise)
+    errors = np.sqrt(np.clip(np.diag(covariance), 0.0, None)) * np.abs(scale)
+    return {n: (float(e) if covariance[i, i] > 0 else None)
+            for i, (n, e) in enumerate(zip(GAIN_NAMES, errors, strict=True))}
+
+
 def _draw_gains(rng: np.random.Generator, bounds: dict) -> Gains:
     """Start gains uniform within ``bounds`` (the first draws of a start's generator)."""
     return Gains(**{n: float(rng.uniform(*bounds[n])) for n in GAIN_NAMES})
@@ -232,6 +256,47 @@ def _stage_result(backend, problem, iterations: int):
     return (problem.unpack(result.x) if usable else None), iterations + result.iterations
 
 
+def _closed_loop_problem(trial: Trial, model: GaitModel, swing_path: SwingPath,
+                         settings: IdentificationSettings, q, v, tau, gains: Gains | None,
+                         gain_guess: Gains, bounds: dict):
+    """The identification's closed-loop NLP (free gains when ``gains`` is None)."""
+    schedule = phase_schedule(trial.time_s, trial.events)
+    objective = tracking_objective(trial, settings.tracked, schedule.torque_active(),
+                                   settings.torque_weight, settings.torque_rate_weight)
+    return build_closed_loop_problem(
+        model, trial.time_s, trial.belt_speed_mps, schedule, swing_path, objective,
+        q, v, tau, gains=gains, gain_guess=gain_guess, gain_bounds=bounds,
+        torque_knot_interval=settings.torque_knot_interval,
+        contact_margin_bw=settings.contact_margin_bw,
+        contact_threshold_bw=settings.contact_threshold_bw)
+
+
+def expected_standard_errors(trial: Trial, model: GaitModel, noise_deg: float | None = None,
+                             settings: IdentificationSettings | None = None
+                             ) -> dict[str, float | None]:
+    """Standard error of each gain (its units) that the identification can reach on a
+    synthetic ``trial``, from its true motion and gains: how far angle noise of ``noise_deg``
+    (default: the trial's own) moves the least-squares estimate, to first order. A design
+    tool — e.g. whether a trial's duration and noise can pin the gains to 10 %.
+    """
+    truth = trial.truth or {}
+    missing = [k for k in ("gains", "q", "v", "tau", "swing_path") if k not in truth]
+    if missing:
+        raise InputError("trial.truth", f"lacks {', '.join(missing)}",
+                         "a synthetic trial (pinid synth) that stores its true motion")
+    noise = truth.get("noise_deg") if noise_deg is None else noise_deg
+    if noise is None or not 0 < float(noise) <= 10:
+        raise InputError("noise_deg", f"{noise} is out of range", "0 to 10 deg")
+    settings = settings or IdentificationSettings()
+    gains = Gains.from_dict(truth["gains"])
+    q, v, tau = (np.asarray(truth[k], float).T for k in ("q", "v", "tau"))
+    # At the truth the open-loop torques are the true total torques outside the PD rows; the
+    # builder's guess drops the PD rows and fits the knots, so x0 is the true solution.
+    problem = _closed_loop_problem(trial, model, SwingPath.from_dict(truth["swing_path"]),
+                                   settings, q, v, tau, None, gains, dict(GAIN_BOUNDS))
+    return gain_standard_errors(problem, problem.nlp.x0, len(settings.tracked), float(noise))
+
+
 def identification_problem(trial: Trial, model: GaitModel, swing_path: SwingPath,
                            seed: int = 1, initial_gains: Gains | None = None,
                            stage0_backend: str | Backend = "ipopt",
@@ -261,16 +326,10 @@ def identification_problem(trial: Trial, model: GaitModel, swing_path: SwingPath
     q_guess, v_guess, tau_guess = initial_guess(smooth, model, rng,
                                                 settings.state_perturbation_deg)
     schedule = phase_schedule(trial.time_s, trial.events)
-    objective = tracking_objective(trial, settings.tracked, schedule.torque_active(),
-                                   settings.torque_weight, settings.torque_rate_weight)
 
     def closed_loop(gains, q, v, tau):
-        return build_closed_loop_problem(
-            model, trial.time_s, trial.belt_speed_mps, schedule, swing_path, objective,
-            q, v, tau, gains=gains, gain_guess=initial_gains, gain_bounds=bounds,
-            torque_knot_interval=settings.torque_knot_interval,
-            contact_margin_bw=settings.contact_margin_bw,
-            contact_threshold_bw=settings.contact_threshold_bw)
+        return _closed_loop_problem(trial, model, swing_path, settings, q, v, tau, gains,
+                                    initial_gains, bounds)
 
     iterations = 0
     if settings.homotopy:
@@ -323,10 +382,17 @@ def solve_start(trial: Trial, model: GaitModel, backend: Backend, swing_path: Sw
                                                          trial.belt_speed_mps[k])).ravel(
         order="F") for k in range(len(trial.time_s))])
     gains = Gains.from_array(values["gains"]).to_dict()
+    standard_errors: dict[str, float | None] = {}
+    if result.converged:
+        try:
+            standard_errors = gain_standard_errors(
+                problem, result.x, len((settings or IdentificationSettings()).tracked), rms)
+        except Exception:  # noqa: BLE001 - a singular KKT matrix only costs the error bars
+            standard_errors = {n: None for n in GAIN_NAMES}
     return StartResult(seed, result.status.value, float(result.objective), gains,
                        initial_gains.to_dict(), rms, r2, iterations + result.iterations,
                        time.perf_counter() - start,
-                       result.message, per_joint, q.T, grf.T)
+                       result.message, per_joint, q.T, grf.T, standard_errors)
 
 
 @dataclass

@@ -7,8 +7,8 @@ Measured: P1 −0.4…−0.5 %, P2 +0.2…+0.3 %, Kp/Kd hip +1.4…−6.3 % / �
 −8.3…−14.2 % / −9.1…−16.7 %, RMS 0.462–0.465° (noise 0.50°). The ranges are two machines running
 the same code: the knee gains sit in a flat valley of the tracking objective (an overdamped swing
 leg), so rounding moves the solver along it. Asserted: P1, P2 within 2 %, hip gains within 10 %,
-knee gains within 25 % — the knee's 10 % of issue #5 is not reached reliably. F1 (best of three
-starts) is in ``test_identification.py``.
+knee gains within 25 % — the knee's 10 % of issue #5 is not reached reliably. F1 (one start) is in
+``test_identification.py``.
 """
 
 import pytest

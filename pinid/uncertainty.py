@@ -1,0 +1,89 @@
+"""Standard errors of a least-squares NLP estimate (linearised, Gauss–Newton).
+
+At a solution x̂ of  min Σ r(x)²  s.t.  equality and active inequality constraints, measurement
+noise ε on the residuals moves the estimate, to first order, by
+δx = −M Jᵀ ε  with  M = Z (Zᵀ JᵀJ Z)⁻¹ Zᵀ  (Z spans the null space of the active constraints'
+Jacobian A). So  Cov(x̂) = M Jᵀ Σ J M,  Σ the noise covariance of the residuals. The needed
+columns of M are the top-left block of the inverse KKT matrix [[JᵀJ, Aᵀ], [A, 0]], found by one
+sparse LU factorisation; variables on a bound count as fixed (zero variance). This is the
+Cramér–Rao bound of the linearised problem when the noise is Gaussian and the model exact.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+from scipy import sparse
+from scipy.sparse.linalg import splu
+
+from backends import NLP
+
+from .errors import InputError
+
+ACTIVE_TOLERANCE = 1e-6
+"""A constraint or bound within this (relative to max(1, |bound|)) of its limit is active."""
+
+
+def _evaluate_sparse(expression, nlp: NLP, x: np.ndarray) -> sparse.csc_matrix:
+    inputs = [nlp.x] + ([nlp.p] if nlp.p is not None else [])
+    values = [x] + ([nlp.p_value] if nlp.p is not None else [])
+    function = ca.Function("jacobian", inputs, [ca.jacobian(expression, nlp.x)])
+    return sparse.csc_matrix(function(*values).sparse())
+
+
+def _active(values: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    def near(bound):
+        finite = np.isfinite(bound)
+        close = np.zeros(values.shape, bool)
+        close[finite] = np.abs(values[finite] - bound[finite]) <= ACTIVE_TOLERANCE * np.maximum(
+            1.0, np.abs(bound[finite]))
+        return close
+
+    return (lower == upper) | near(lower) | near(upper)
+
+
+def least_squares_covariance(nlp: NLP, x: np.ndarray, selected, residual_noise_std) -> np.ndarray:
+    """Covariance (raw units of x) of the ``selected`` entries of the estimate ``x``.
+
+    ``nlp.residuals`` must hold r with f = Σ r² (+ terms without curvature);
+    ``residual_noise_std`` is the standard deviation of the noise on each residual (scalar or
+    one per residual; 0 for rows that are priors rather than measurements). Selected entries
+    on a bound get zero variance.
+    """
+    if nlp.residuals is None:
+        raise InputError("nlp.residuals", "the NLP carries no residuals",
+                         "an NLP whose objective is a sum of squared residuals")
+    x = np.asarray(x, float).ravel()
+    selected = np.asarray(selected, int).ravel()
+    n = x.size
+    jacobian = _evaluate_sparse(nlp.residuals, nlp, x)
+    noise = np.broadcast_to(np.asarray(residual_noise_std, float), (jacobian.shape[0],))
+    constraint_rows = []
+    if nlp.g.numel() > 0:
+        inputs = [nlp.x] + ([nlp.p] if nlp.p is not None else [])
+        values = [x] + ([nlp.p_value] if nlp.p is not None else [])
+        g = np.array(ca.Function("g", inputs, [nlp.g])(*values)).ravel()
+        rows = np.flatnonzero(_active(g, nlp.lbg, nlp.ubg))
+        constraint_rows.append(_evaluate_sparse(nlp.g, nlp, x)[rows, :])
+    on_bound = np.flatnonzero(_active(x, nlp.lbx, nlp.ubx))
+    constraint_rows.append(sparse.csc_matrix(
+        (np.ones(on_bound.size), (np.arange(on_bound.size), on_bound)), shape=(on_bound.size, n)))
+    constraints = sparse.vstack(constraint_rows).tocsc()
+    hessian = (jacobian.T @ jacobian).tocsc()
+    # Directions neither the residuals nor the constraints see (e.g. a horizontal shift of a
+    # walker on a treadmill) make the KKT matrix singular; a tiny ridge fixes them without
+    # touching the directions that are determined.
+    diagonal = hessian.diagonal()
+    ridge = 1e-10 * (diagonal[diagonal > 0].mean() if np.any(diagonal > 0) else 1.0)
+    m = constraints.shape[0]
+    kkt = sparse.bmat([[hessian + ridge * sparse.identity(n), constraints.T],
+                       [constraints, None]], format="csc")
+    right = np.zeros((n + m, selected.size))
+    right[selected, np.arange(selected.size)] = 1.0
+    columns = splu(kkt).solve(right)[:n]
+    weighted = (jacobian @ columns) * noise[:, None]
+    covariance = weighted.T @ weighted
+    fixed = np.isin(selected, on_bound)
+    covariance[fixed, :] = 0.0
+    covariance[:, fixed] = 0.0
+    return covariance
