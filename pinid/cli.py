@@ -79,6 +79,14 @@ def _cmd_synth(args: argparse.Namespace) -> int:
     print(f"wrote {output} ({made.trial.duration_s:.1f} s, belt speed "
           f"{made.trial.belt_speed_mps.mean():.2f} ± {made.trial.belt_speed_mps.std():.3f} m/s, "
           f"{made.wall_time_s:.0f} s)")
+    if args.noise_deg > 0:
+        from .identification import expected_standard_errors
+
+        errors = expected_standard_errors(made.trial, model)
+        print(f"standard errors the identification can reach at {args.noise_deg:g}° noise "
+              "(linearised at the truth): " + ", ".join(
+                  f"{n} {100 * e / abs(truth[n]):.1f} %" for n, e in errors.items()
+                  if e is not None))
     return 0
 
 

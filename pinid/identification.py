@@ -76,11 +76,11 @@ class StartResult:
     wall_time_s: float
     message: str
     r2_per_joint: dict[str, float] = field(default_factory=dict)
+    q: np.ndarray | None = None
+    grf: np.ndarray | None = None
     gain_standard_errors: dict[str, float | None] = field(default_factory=dict)
     """Linearised standard error of each gain (its units) for white angle noise of the fit's
     RMS (:func:`gain_standard_errors`); None for a gain on its bound."""
-    q: np.ndarray | None = None
-    grf: np.ndarray | None = None
 
     @property
     def converged(self) -> bool:
@@ -392,7 +392,8 @@ def solve_start(trial: Trial, model: GaitModel, backend: Backend, swing_path: Sw
     return StartResult(seed, result.status.value, float(result.objective), gains,
                        initial_gains.to_dict(), rms, r2, iterations + result.iterations,
                        time.perf_counter() - start,
-                       result.message, per_joint, q.T, grf.T, standard_errors)
+                       result.message, per_joint, q.T, grf.T,
+                       gain_standard_errors=standard_errors)
 
 
 @dataclass

@@ -29,13 +29,23 @@ def relative_errors(gains) -> dict[str, float]:
 
 def assert_recovered_from_one_wrong_start(result) -> None:
     """The measured guarantee of one default-formulation start: P1, P2 within 2 %, hip gains
-    within 10 %, knee gains within 25 % (their objective is flat), R² ≥ 0.99."""
+    within 10 %, knee gains within 25 % (at 0.5° noise their standard errors are 13–26 %),
+    R² ≥ 0.99, and every gain within three standard errors of the truth."""
     best = result.best
     assert best is not None, [s.message for s in result.starts]
     errors = relative_errors(best.gains)
     print(f"RMS {best.rms_deg:.3f}°, {best.iterations} it",
-          {n: f"{100 * e:+.1f} %" for n, e in errors.items()})
+          {n: f"{100 * e:+.1f} %" for n, e in errors.items()}, "SE",
+          {n: None if e is None else f"{100 * e / abs(TRUE_GAINS.to_dict()[n]):.1f} %"
+           for n, e in best.gain_standard_errors.items()})
     assert abs(errors["P1"]) < 0.02 and abs(errors["P2"]) < 0.02, errors
     assert abs(errors["Kp_hip"]) < 0.10 and abs(errors["Kd_hip"]) < 0.10, errors
     assert abs(errors["Kp_knee"]) < 0.25 and abs(errors["Kd_knee"]) < 0.25, errors
     assert best.r2 >= 0.99
+    # Each gain off the truth by no more than three of its own standard errors (gains on a
+    # bound have none): the errors are what the noise explains.
+    truth = TRUE_GAINS.to_dict()
+    for name, standard_error in best.gain_standard_errors.items():
+        if standard_error is not None:
+            assert abs(best.gains[name] - truth[name]) <= 3 * standard_error, (
+                name, best.gains[name], standard_error)

@@ -19,7 +19,7 @@ from _identification_cases import (
 )
 
 from backends import get_backend
-from pinid.identification import identify
+from pinid.identification import expected_standard_errors, identify
 from pinid.synthetic import TRUE_GAINS
 
 pytestmark = pytest.mark.slow
@@ -29,6 +29,22 @@ pytestmark = pytest.mark.slow
 def synthetic(tmp_path_factory):
     """F1's trial, open-loop torques on knots every 0.1 s (as the default formulation's)."""
     return synthetic_trial(PARTICIPANTS["F1"], tmp_path_factory.mktemp("id"), 5)
+
+
+def test_noise_limits_how_precisely_the_gains_can_be_known(synthetic):
+    """Linearised standard errors at the truth, 0.5° noise on 10 s: measured P1 0.51 %,
+    P2 0.23 %, Kp/Kd hip 9.5 %/6.0 %, Kp/Kd knee 25.9 %/13.4 % (S1: 0.55, 0.25, 7.7, 6.4,
+    25.4, 13.7 %). So P1, P2 are pinned far below 2 %, while 10 % on the knee's PD gains is
+    beyond what such a trial holds, whatever the solver."""
+    model, trial = synthetic
+    errors = expected_standard_errors(trial, model)
+    relative = {n: errors[n] / TRUE_GAINS.to_dict()[n] for n in errors}
+    print({n: f"{100 * e:.2f} %" for n, e in relative.items()})
+    assert relative["P1"] < 0.01 and relative["P2"] < 0.01
+    assert 0.03 < relative["Kd_hip"] < 0.12 and 0.15 < relative["Kp_knee"] < 0.40
+    # half the noise, half the standard errors (the linearisation is exact in the noise)
+    halved = expected_standard_errors(trial, model, noise_deg=0.25)
+    assert halved["Kp_knee"] == pytest.approx(errors["Kp_knee"] / 2, rel=1e-9)
 
 
 def test_gains_recovered_from_a_wrong_start(synthetic):

@@ -68,3 +68,4 @@ def test_synth_command_makes_a_dynamically_consistent_trial(tmp_path, reference_
     noise = np.degrees(trial.q[:, 2:] - q[:, 2:])
     assert np.std(noise) == pytest.approx(0.5, rel=0.05)
     assert truth["gains"]["P1"] == 0.7 and truth["seed"] == 1
+    assert "standard errors the identification can reach at 0.5° noise" in out.stdout
