@@ -4,10 +4,11 @@ formulation (knotted open-loop torques, contact-phase rows, a fixed-gain stage).
 
 One start 30–50 % off the truth. Measured: P1 −0.1 %, P2 −0.0 %, Kp/Kd hip +7.3 %/−5.4 %,
 Kp/Kd knee −5.9 %/−16.7 % (Kd on its lower bound 100 N m s/rad), RMS 0.463°, 478 iterations,
-7 min. Asserted: P1, P2 within 2 %, hip gains within 10 %, knee gains within 25 % — the knee's
-10 % of issue #5 is not reached reliably. Best of three starts is not asserted: of three starts,
-one took 11.5 CPU-min and one was still running after 32 — too long for CI. S1 is in
-``test_identification_default.py``.
+7 min. Asserted: P1, P2 within 2 %, hip gains within 10 %, knee gains within 25 %, every gain
+within three of its standard errors. The knee's 10 % of issue #5 is below what the trial holds
+(standard errors 13–26 %, ``test_noise_limits_how_precisely_the_gains_can_be_known``). Best of
+three starts is not asserted: of three starts, one took 11.5 CPU-min and one was still running
+after 32 — too long for CI. S1 is in ``test_identification_default.py``.
 """
 
 import pytest

@@ -5,10 +5,10 @@ before the gains are freed; one start 30–50 % off the truth (each start takes 
 
 Measured: P1 −0.4…−0.5 %, P2 +0.2…+0.3 %, Kp/Kd hip +1.4…−6.3 % / −3.4…−4.4 %, Kp/Kd knee
 −8.3…−14.2 % / −9.1…−16.7 %, RMS 0.462–0.465° (noise 0.50°). The ranges are two machines running
-the same code: the knee gains sit in a flat valley of the tracking objective (an overdamped swing
-leg), so rounding moves the solver along it. Asserted: P1, P2 within 2 %, hip gains within 10 %,
-knee gains within 25 % — the knee's 10 % of issue #5 is not reached reliably. F1 (one start) is in
-``test_identification.py``.
+the same code: the knee gains are loosely pinned by the data (standard errors at the truth
+25.4 % and 13.7 %), so rounding moves the solver along them. Asserted: P1, P2 within 2 %, hip
+gains within 10 %, knee gains within 25 %, every gain within three of its standard errors. F1
+(one start) is in ``test_identification.py``.
 """
 
 import pytest

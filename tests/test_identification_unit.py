@@ -15,7 +15,9 @@ from pinid.swing_path import default_swing_path
 def _start(seed, status, rms, p1=0.7):
     gains = Gains(P1=p1).to_dict()
     return StartResult(seed, status, rms**2, gains, gains, rms, 0.99, 50, 1.0, "msg",
-                       q=np.zeros((3, 9)), grf=np.zeros((3, 8)))
+                       q=np.zeros((3, 9)), grf=np.zeros((3, 8)),
+                       gain_standard_errors={n: (None if n == "Kd_knee" else 0.01)
+                                             for n in GAIN_NAMES})
 
 
 def test_fit_metrics():
@@ -46,6 +48,8 @@ def test_best_excludes_unconverged_and_similar_best_within_5_percent(tmp_path):
     assert data["similar_best"]["count"] == 2 and len(data["starts"]) == 5
     assert {"seed", "status", "objective", "gains", "rms_deg", "iterations",
             "wall_time_s"} <= set(data["starts"][1])
+    assert data["best"]["gain_standard_errors"]["P1"] == 0.01
+    assert data["best"]["gain_standard_errors"]["Kd_knee"] is None  # on its bound
     assert data["truth"]["gains"]["P1"] == 0.7 and data["format"] == "pinid-identification-result"
 
 
@@ -64,3 +68,15 @@ def test_unknown_backend_lists_known_ones():
 def test_bad_arguments(tmp_path):
     with pytest.raises(InputError, match="starts"):
         identify(None, starts=0)
+
+
+def test_printed_gains_carry_their_standard_errors(capsys):
+    from pinid.cli import print_identification
+
+    result = IdentificationResult("ipopt", "t", [_start(1, "converged", 0.5)],
+                                  {"gains": Gains().to_dict()}, default_swing_path(),
+                                  np.zeros(3))
+    print_identification(result)
+    lines = {line.split()[0]: line for line in capsys.readouterr().out.splitlines()[1:]}
+    assert "± 0.01" in lines["P1"] and "error  +0.00 %" in lines["P1"]
+    assert "± on bound" in lines["Kd_knee"]
