@@ -1,7 +1,7 @@
 """Synthetic identification cases shared by the slow identification tests."""
 
 from pinid import Participant, table1_participant, write_urdf
-from pinid.controller import GAIN_NAMES, Gains
+from pinid.controller import GAIN_BOUNDS, GAIN_NAMES, Gains
 from pinid.model import GaitModel
 from pinid.synthetic import TRUE_GAINS, make_synthetic_trial
 
@@ -42,10 +42,13 @@ def assert_recovered_from_one_wrong_start(result) -> None:
     assert abs(errors["Kp_hip"]) < 0.10 and abs(errors["Kd_hip"]) < 0.10, errors
     assert abs(errors["Kp_knee"]) < 0.25 and abs(errors["Kd_knee"]) < 0.25, errors
     assert best.r2 >= 0.99
-    # Each gain off the truth by no more than three of its own standard errors (gains on a
-    # bound have none): the errors are what the noise explains.
+    # Each gain off the truth by no more than three of its own standard errors: the errors
+    # are what the noise explains. Not for a gain at (or within 1 % of the range of) a bound,
+    # whose estimate is cut off there rather than spread around the truth.
     truth = TRUE_GAINS.to_dict()
     for name, standard_error in best.gain_standard_errors.items():
-        if standard_error is not None:
+        low, high = GAIN_BOUNDS[name]
+        margin = min(best.gains[name] - low, high - best.gains[name])
+        if standard_error is not None and margin > 0.01 * (high - low):
             assert abs(best.gains[name] - truth[name]) <= 3 * standard_error, (
                 name, best.gains[name], standard_error)
