@@ -387,8 +387,8 @@ def solve_start(trial: Trial, model: GaitModel, backend: Backend, swing_path: Sw
         try:
             standard_errors = gain_standard_errors(
                 problem, result.x, len((settings or IdentificationSettings()).tracked), rms)
-        except Exception:  # noqa: BLE001 - a singular KKT matrix only costs the error bars
-            standard_errors = {n: None for n in GAIN_NAMES}
+        except Exception:  # noqa: BLE001 - e.g. a singular KKT matrix: only the error bars
+            standard_errors = {n: None for n in GAIN_NAMES}  # are lost, never the start
     return StartResult(seed, result.status.value, float(result.objective), gains,
                        initial_gains.to_dict(), rms, r2, iterations + result.iterations,
                        time.perf_counter() - start,

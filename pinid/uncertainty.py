@@ -18,7 +18,7 @@ from scipy.sparse.linalg import splu
 
 from backends import NLP
 
-from .errors import InputError
+from .errors import InputError, PinidError
 
 ACTIVE_TOLERANCE = 1e-6
 """A constraint or bound within this (relative to max(1, |bound|)) of its limit is active."""
@@ -80,7 +80,11 @@ def least_squares_covariance(nlp: NLP, x: np.ndarray, selected, residual_noise_s
                        [constraints, None]], format="csc")
     right = np.zeros((n + m, selected.size))
     right[selected, np.arange(selected.size)] = 1.0
-    columns = splu(kkt).solve(right)[:n]
+    try:
+        columns = splu(kkt).solve(right)[:n]
+    except RuntimeError as error:  # scipy: "Factor is exactly singular"
+        raise PinidError("least_squares_covariance: the KKT matrix at this point is singular "
+                         "(dependent active constraints?); no standard errors") from error
     weighted = (jacobian @ columns) * noise[:, None]
     covariance = weighted.T @ weighted
     fixed = np.isin(selected, on_bound)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from backends import NLP, get_backend
-from pinid.errors import InputError
+from pinid.errors import InputError, PinidError
 from pinid.uncertainty import least_squares_covariance
 
 
@@ -63,3 +63,13 @@ def test_an_nlp_without_residuals_is_refused():
     nlp = NLP(x=x, f=x**2, g=ca.SX(0, 1), lbx=[-1.0], ubx=[1.0], x0=[0.0], lbg=[], ubg=[])
     with pytest.raises(InputError, match="residuals"):
         least_squares_covariance(nlp, [0.0], [0], 1.0)
+
+
+def test_dependent_active_constraints_are_a_clear_error():
+    x = ca.SX.sym("x", 2)
+    residuals = x - ca.DM([1.0, 2.0])
+    nlp = NLP(x=x, f=ca.sumsqr(residuals), g=ca.vertcat(x[0] + x[1], 2 * x[0] + 2 * x[1]),
+              lbg=[3.0, 6.0], ubg=[3.0, 6.0], lbx=[-10.0, -10.0], ubx=[10.0, 10.0],
+              x0=[1.0, 2.0], residuals=residuals)
+    with pytest.raises(PinidError, match="singular"):
+        least_squares_covariance(nlp, [1.0, 2.0], [0], 0.1)
