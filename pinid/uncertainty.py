@@ -24,11 +24,15 @@ ACTIVE_TOLERANCE = 1e-6
 """A constraint or bound within this (relative to max(1, |bound|)) of its limit is active."""
 
 
-def _evaluate_sparse(expression, nlp: NLP, x: np.ndarray) -> sparse.csc_matrix:
+def _evaluate(expression, nlp: NLP, x: np.ndarray):
+    """``expression`` (of the NLP's x and p) at x and the NLP's parameter values."""
     inputs = [nlp.x] + ([nlp.p] if nlp.p is not None else [])
     values = [x] + ([nlp.p_value] if nlp.p is not None else [])
-    function = ca.Function("jacobian", inputs, [ca.jacobian(expression, nlp.x)])
-    return sparse.csc_matrix(function(*values).sparse())
+    return ca.Function("evaluate", inputs, [expression])(*values)
+
+
+def _jacobian(expression, nlp: NLP, x: np.ndarray) -> sparse.csc_matrix:
+    return sparse.csc_matrix(_evaluate(ca.jacobian(expression, nlp.x), nlp, x).sparse())
 
 
 def _active(values: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
@@ -56,15 +60,13 @@ def least_squares_covariance(nlp: NLP, x: np.ndarray, selected, residual_noise_s
     x = np.asarray(x, float).ravel()
     selected = np.asarray(selected, int).ravel()
     n = x.size
-    jacobian = _evaluate_sparse(nlp.residuals, nlp, x)
+    jacobian = _jacobian(nlp.residuals, nlp, x)
     noise = np.broadcast_to(np.asarray(residual_noise_std, float), (jacobian.shape[0],))
     constraint_rows = []
     if nlp.g.numel() > 0:
-        inputs = [nlp.x] + ([nlp.p] if nlp.p is not None else [])
-        values = [x] + ([nlp.p_value] if nlp.p is not None else [])
-        g = np.array(ca.Function("g", inputs, [nlp.g])(*values)).ravel()
+        g = np.array(_evaluate(nlp.g, nlp, x)).ravel()
         rows = np.flatnonzero(_active(g, nlp.lbg, nlp.ubg))
-        constraint_rows.append(_evaluate_sparse(nlp.g, nlp, x)[rows, :])
+        constraint_rows.append(_jacobian(nlp.g, nlp, x)[rows, :])
     on_bound = np.flatnonzero(_active(x, nlp.lbx, nlp.ubx))
     constraint_rows.append(sparse.csc_matrix(
         (np.ones(on_bound.size), (np.arange(on_bound.size), on_bound)), shape=(on_bound.size, n)))
