@@ -6,9 +6,9 @@ One start 30–50 % off the truth. Measured: P1 −0.1 %, P2 −0.0 %, Kp/Kd hip
 Kp/Kd knee −5.9 %/−16.7 % (Kd on its lower bound 100 N m s/rad), RMS 0.463°, 478 iterations,
 7 min. Asserted: P1, P2 within 2 %, hip gains within 10 %, knee gains within 25 %, every gain
 within three of its standard errors. The knee's 10 % of issue #5 is below what the trial holds
-(standard errors 13–26 %, ``test_noise_limits_how_precisely_the_gains_can_be_known``). Best of
-three starts is not asserted: of three starts, one took 11.5 CPU-min and one was still running
-after 32 — too long for CI. S1 is in ``test_identification_default.py``.
+(standard errors at the truth 13–26 %, asserted in the same test). Best of three starts is not
+asserted: of three starts, one took 11.5 CPU-min and one was still running after 32 — too long
+for CI. S1 is in ``test_identification_default.py``.
 """
 
 import pytest
@@ -32,11 +32,13 @@ def synthetic(tmp_path_factory):
     return synthetic_trial(PARTICIPANTS["F1"], tmp_path_factory.mktemp("id"), 5)
 
 
-def test_noise_limits_how_precisely_the_gains_can_be_known(synthetic):
-    """Linearised standard errors at the truth, 0.5° noise on 10 s: measured P1 0.51 %,
-    P2 0.23 %, Kp/Kd hip 9.5 %/6.0 %, Kp/Kd knee 25.9 %/13.4 % (S1: 0.55, 0.25, 7.7, 6.4,
-    25.4, 13.7 %). So P1, P2 are pinned far below 2 %, while 10 % on the knee's PD gains is
-    beyond what such a trial holds, whatever the solver."""
+def test_gains_recovered_from_a_wrong_start_as_far_as_the_noise_allows(synthetic):
+    """First the linearised standard errors at the truth, 0.5° noise on 10 s (measured P1
+    0.51 %, P2 0.23 %, Kp/Kd hip 9.5 %/6.0 %, Kp/Kd knee 25.9 %/13.4 %; S1: 0.55, 0.25, 7.7,
+    6.4, 25.4, 13.7 %): P1, P2 are pinned far below 2 %, while 10 % on the knee's PD gains is
+    beyond what such a trial holds, whatever the solver. Then one start 30–50 % off the truth.
+    (One test, not two: a third test in this file reorders pytest-xdist's schedule so that
+    two long files queue on one worker.)"""
     model, trial = synthetic
     errors = expected_standard_errors(trial, model)
     relative = {n: errors[n] / TRUE_GAINS.to_dict()[n] for n in errors}
@@ -47,9 +49,6 @@ def test_noise_limits_how_precisely_the_gains_can_be_known(synthetic):
     halved = expected_standard_errors(trial, model, noise_deg=0.25)
     assert halved["Kp_knee"] == pytest.approx(errors["Kp_knee"] / 2, rel=1e-9)
 
-
-def test_gains_recovered_from_a_wrong_start(synthetic):
-    model, trial = synthetic
     result = identify(trial, starts=1, seed=1, model=model, initial_gains=WRONG[:1])
     assert_recovered_from_one_wrong_start(result)
     assert result.to_dict()["truth"]["gains"] == TRUE_GAINS.to_dict()
