@@ -194,6 +194,7 @@ def gain_standard_errors(problem, x_raw, tracked_count: int, noise_deg: float
     nlp = problem.nlp
     index, scale = problem.variables.locate("gains")
     nodes = problem.variables.nodes
+    # tracking_objective's residuals: the tracked angles (deg, weighted) first, then priors.
     noise = np.zeros(nlp.residuals.numel())
     noise[:tracked_count * nodes] = np.sqrt(TRACKING_WEIGHT / (tracked_count * nodes)) * noise_deg
     covariance = least_squares_covariance(nlp, x_raw, index, noise)

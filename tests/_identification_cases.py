@@ -34,9 +34,10 @@ def assert_recovered_from_one_wrong_start(result) -> None:
     best = result.best
     assert best is not None, [s.message for s in result.starts]
     errors = relative_errors(best.gains)
+    truth = TRUE_GAINS.to_dict()
     print(f"RMS {best.rms_deg:.3f}°, {best.iterations} it",
           {n: f"{100 * e:+.1f} %" for n, e in errors.items()}, "SE",
-          {n: None if e is None else f"{100 * e / abs(TRUE_GAINS.to_dict()[n]):.1f} %"
+          {n: None if e is None else f"{100 * e / abs(truth[n]):.1f} %"
            for n, e in best.gain_standard_errors.items()})
     assert abs(errors["P1"]) < 0.02 and abs(errors["P2"]) < 0.02, errors
     assert abs(errors["Kp_hip"]) < 0.10 and abs(errors["Kd_hip"]) < 0.10, errors
@@ -45,7 +46,6 @@ def assert_recovered_from_one_wrong_start(result) -> None:
     # Each gain off the truth by no more than three of its own standard errors: the errors
     # are what the noise explains. Not for a gain at (or within 1 % of the range of) a bound,
     # whose estimate is cut off there rather than spread around the truth.
-    truth = TRUE_GAINS.to_dict()
     for name, standard_error in best.gain_standard_errors.items():
         low, high = GAIN_BOUNDS[name]
         margin = min(best.gains[name] - low, high - best.gains[name])
