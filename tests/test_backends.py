@@ -103,6 +103,49 @@ def test_ipopt_limited_memory():
     assert res.objective == pytest.approx(17.0140172891563, rel=1e-6)
 
 
+def _mx_problem() -> NLP:
+    y = ca.MX.sym("y", 2)
+    return NLP(x=y, f=ca.sumsqr(y - 1) + y[0] ** 4, g=y[0] + y[1], lbx=-np.ones(2),
+               ubx=5 * np.ones(2), x0=np.zeros(2), lbg=[-1.0], ubg=[1.0])
+
+
+def test_ipopt_expands_mx_nlps_to_sx_unless_told_not_to():
+    nlp = _mx_problem()
+    results = {}
+    for expand, kind in ((None, "SXFunction"), (False, "MXFunction")):
+        backend = get_backend("ipopt", expand=expand)
+        results[expand] = backend.solve(nlp)
+        assert results[expand].converged
+        assert backend._solver(nlp, False).get_function("nlp_hess_l").class_name() == kind
+    np.testing.assert_allclose(results[None].x, results[False].x, atol=1e-9)
+
+
+class _ShiftedSquare(ca.Callback):
+    """(x − 3)², evaluated in Python: a node no symbolic expansion can look into."""
+
+    def __init__(self):
+        ca.Callback.__init__(self)
+        self.construct("shifted_square", {"enable_fd": True})
+
+    def get_n_in(self):
+        return 1
+
+    def get_n_out(self):
+        return 1
+
+    def eval(self, arg):
+        return [(arg[0] - 3) ** 2]
+
+
+def test_ipopt_solves_an_mx_nlp_with_a_python_callback():
+    square = _ShiftedSquare()
+    x = ca.MX.sym("x")
+    nlp = NLP(x=x, f=square(x), g=x, lbx=[-10.0], ubx=[10.0], x0=[0.0], lbg=[-5.0], ubg=[5.0])
+    result = get_backend("ipopt", hessian_approximation="limited-memory").solve(nlp)
+    assert result.converged, result.message
+    assert result.x[0] == pytest.approx(3.0, abs=1e-6)
+
+
 def test_ipopt_builds_solver_once():
     b = get_backend("ipopt")
     nlp = P.hs035().nlp
