@@ -1,21 +1,22 @@
-"""Identification of a synthetic F1 trial from a wrong start, same-seed reproducibility and honest
-iteration limits (slow; run by .ci/run). 10 s at 1.2 m/s, 0.5° noise, pinid's default
+"""Identification of a synthetic F1 trial from three wrong starts, same-seed reproducibility and
+honest iteration limits (slow; run by .ci/run). 10 s at 1.2 m/s, 0.5° noise, pinid's default
 formulation (knotted open-loop torques, contact-phase rows, a fixed-gain stage).
 
-One start 30–50 % off the truth. Measured: P1 −0.1 %, P2 −0.0 %, Kp/Kd hip +7.3 %/−5.4 %,
-Kp/Kd knee −5.9 %/−16.7 % (Kd on its lower bound 100 N m s/rad), RMS 0.463°, 478 iterations,
-7 min. Asserted: P1, P2 within 2 %, hip gains within 10 %, knee gains within 25 %, every gain
-within three of its standard errors. The knee's 10 % of issue #5 is below what the trial holds
-(standard errors at the truth 13–26 %, asserted in the same test). Best of three starts is not
-asserted: of three starts, one took 11.5 CPU-min and one was still running after 32 — too long
-for CI. S1 is in ``test_identification_default.py``.
+Best of three starts 30–50 % off the truth (P1, P2 at ±40–50 %), one after another. Measured
+(IPOPT on the expanded SX graph): start 1 RMS 0.463°, P1 −0.1 %, P2 +0.0 %, Kp/Kd hip
++7.1 %/−6.0 %, Kp/Kd knee −7.8 %/−15.7 %, 618 iterations; starts 2 and 3 end in poor local
+minima (RMS 4.56° and 5.71°, gains 25–125 % off), so the lowest RMS picks start 1. 800 s for
+the three on two busy workers. Asserted on the best: P1, P2 within 2 %, hip gains within 10 %,
+knee gains within 25 %, every gain within three of its standard errors. The knee's 10 % of
+issue #5 is below what the trial holds (standard errors at the truth 13–26 %, asserted in the
+same test). S1 (one start) is in ``test_identification_default.py``.
 """
 
 import pytest
 from _identification_cases import (
     PARTICIPANTS,
     WRONG,
-    assert_recovered_from_one_wrong_start,
+    assert_recovered,
     synthetic_trial,
 )
 
@@ -32,13 +33,13 @@ def synthetic(tmp_path_factory):
     return synthetic_trial(PARTICIPANTS["F1"], tmp_path_factory.mktemp("id"), 5)
 
 
-def test_gains_recovered_from_a_wrong_start_as_far_as_the_noise_allows(synthetic):
+def test_best_of_three_wrong_starts_recovers_the_gains_as_far_as_the_noise_allows(synthetic):
     """First the linearised standard errors at the truth, 0.5° noise on 10 s (measured P1
     0.51 %, P2 0.23 %, Kp/Kd hip 9.5 %/6.0 %, Kp/Kd knee 25.9 %/13.4 %; S1: 0.55, 0.25, 7.7,
     6.4, 25.4, 13.7 %): P1, P2 are pinned far below 2 %, while 10 % on the knee's PD gains is
-    beyond what such a trial holds, whatever the solver. Then one start 30–50 % off the truth.
-    (One test, not two: a third test in this file reorders pytest-xdist's schedule so that
-    two long files queue on one worker.)"""
+    beyond what such a trial holds, whatever the solver. Then three starts 30–50 % off the
+    truth. (One test, not two: a third test in this file reorders pytest-xdist's schedule so
+    that two long files queue on one worker.)"""
     model, trial = synthetic
     errors = expected_standard_errors(trial, model)
     relative = {n: errors[n] / TRUE_GAINS.to_dict()[n] for n in errors}
@@ -49,8 +50,14 @@ def test_gains_recovered_from_a_wrong_start_as_far_as_the_noise_allows(synthetic
     halved = expected_standard_errors(trial, model, noise_deg=0.25)
     assert halved["Kp_knee"] == pytest.approx(errors["Kp_knee"] / 2, rel=1e-9)
 
-    result = identify(trial, starts=1, seed=1, model=model, initial_gains=WRONG[:1])
-    assert_recovered_from_one_wrong_start(result)
+    result = identify(trial, starts=3, seed=1, model=model, initial_gains=WRONG)
+    for start in result.starts:
+        print(start.seed, start.status, start.iterations, f"{start.wall_time_s:.0f} s",
+              f"RMS {start.rms_deg:.3f}°")
+    assert len(result.starts) == 3
+    converged = [s for s in result.starts if s.converged]
+    assert result.best.rms_deg == min(s.rms_deg for s in converged)
+    assert_recovered(result)
     assert result.to_dict()["truth"]["gains"] == TRUE_GAINS.to_dict()
 
 

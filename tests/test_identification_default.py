@@ -15,7 +15,7 @@ import pytest
 from _identification_cases import (
     PARTICIPANTS,
     WRONG,
-    assert_recovered_from_one_wrong_start,
+    assert_recovered,
     synthetic_trial,
 )
 
@@ -27,4 +27,4 @@ pytestmark = pytest.mark.slow
 def test_default_formulation_recovers_gains_from_a_wrong_start(tmp_path):
     model, trial = synthetic_trial(PARTICIPANTS["S1"], tmp_path, 5)
     result = identify(trial, starts=1, seed=1, model=model, initial_gains=WRONG[:1])
-    assert_recovered_from_one_wrong_start(result)
+    assert_recovered(result)
