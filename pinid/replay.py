@@ -785,28 +785,30 @@ def serve(source: Any, speed: float = 1.0, fps: float = DEFAULT_FPS, block: bool
     _check_speed(speed)
     if not block:
         return _start_viewer(source, speed, fps, open_browser, print_fn)
-    handle_term = threading.current_thread() is threading.main_thread()
-    if handle_term:
-        previous = signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+    # Ctrl-C and SIGTERM set a flag rather than raise: Python prints and swallows a
+    # KeyboardInterrupt that lands inside a finalizer, a flag cannot be lost (one clean-clone
+    # run saw the CLI ignore a Ctrl-C for 20 s). A Ctrl-C during start-up stops right after it.
+    stop = threading.Event()
+    handled = ((signal.SIGINT, signal.SIGTERM)
+               if threading.current_thread() is threading.main_thread() else ())
+    previous = {sig: signal.signal(sig, lambda signum, frame: stop.set()) for sig in handled}
     viewer = None
     try:
         viewer = _start_viewer(source, speed, fps, open_browser, print_fn)
-        print_fn("Press Ctrl-C to stop the viewer.")
-        while viewer.process.poll() is None:
-            time.sleep(0.2)
-        raise PinidError("the meshcat server stopped unexpectedly")
-    except KeyboardInterrupt:
+        if not stop.is_set():
+            print_fn("Press Ctrl-C to stop the viewer.")
+        while not stop.wait(0.2):
+            if viewer.process.poll() is not None:
+                raise PinidError("the meshcat server stopped unexpectedly")
+        print_fn("Viewer stopped.")
+    except KeyboardInterrupt:  # serve() outside the main thread: the default handler
         print_fn("Viewer stopped.")
     finally:
         if viewer is not None:
             viewer.close()
-        if handle_term:
-            signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return None
-
-
-def _raise_keyboard_interrupt(signum, frame):
-    raise KeyboardInterrupt
 
 
 def _start_viewer(source: ReplaySource, speed, fps, open_browser, print_fn) -> LiveViewer:

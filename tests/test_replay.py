@@ -296,7 +296,13 @@ def test_live_viewer_cli_stops_cleanly(files, stop):
             os.killpg(process.pid, signal.SIGINT)
         else:
             process.send_signal(signal.SIGTERM)
-        assert process.wait(timeout=20) == 0, process.stderr.read()
+        try:
+            code = process.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            out, err = process.communicate()
+            pytest.fail(f"still running 20 s after {stop}; stdout {out!r}; stderr {err[-3000:]!r}")
+        assert code == 0, process.stderr.read()
         assert "Viewer stopped." in process.stdout.read()
     finally:
         if process.poll() is None:
