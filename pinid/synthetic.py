@@ -155,8 +155,15 @@ def make_synthetic_trial(
     say(f"[2/3] closed loop with true gains, {duration:.0f} s, {nodes} nodes")
     # The stored motion must satisfy the dynamics to well below 1e-6 N m at every node; rows are
     # scaled by body weight, so ask for a scaled violation of 1e-10 (≈ 1e-7 N).
-    solver = get_backend(backend, constr_viol_tol=1e-10) if isinstance(backend, str) \
-        else backend
+    # IPOPT solves it on the MX graph, as when the synthetic trials' numbers were measured:
+    # expanded to SX (the backend's default) the same NLP takes another floating-point path,
+    # and S1's 10-s trial moved to a neighbouring solution whose toe leaves the ground a node
+    # later. The trials are the reference data of every identification check, so kept stable.
+    if isinstance(backend, str):
+        options = {"expand": False} if backend == "ipopt" else {}
+        solver = get_backend(backend, constr_viol_tol=1e-10, **options)
+    else:
+        solver = backend
     guess = (nominal["q"], nominal["v"], nominal["tau"])
     iterations = 0
     # Phases are fixed from gait events, and the stored events are detected from the motion's
