@@ -801,7 +801,7 @@ def serve(source: Any, speed: float = 1.0, fps: float = DEFAULT_FPS, block: bool
             if viewer.process.poll() is not None:
                 raise PinidError("the meshcat server stopped unexpectedly")
         print_fn("Viewer stopped.")
-    except KeyboardInterrupt:  # serve() outside the main thread: the default handler
+    except KeyboardInterrupt:  # raised some other way (e.g. by print_fn)
         print_fn("Viewer stopped.")
     finally:
         if viewer is not None:
