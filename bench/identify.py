@@ -3,9 +3,12 @@
     python bench/identify.py [--trial TRIAL.json] [--iterations 25]
 
 Without ``--trial`` it first makes a synthetic 10-s trial (1.80 m, 75 kg, 1.2 m/s). The
-scaling runs resample that trial to 101, 251, 501 and 1001 nodes (10, 25, 50 and 100 Hz) and
-time a fixed number of IPOPT iterations each; the slope is the least-squares fit of
-log(time per iteration) against log(nodes), all measured in this one run.
+scaling runs resample that trial to 101, 251, 501 and 1001 nodes (10, 25, 50 and 100 Hz),
+pose each size's identification NLP (its staged start limited to the same iteration count)
+and run a fixed number of IPOPT iterations on it. Time per iteration is the solve's own wall
+time (CasADi's ``t_wall_total``: evaluations and IPOPT's linear algebra); building the solver
+(expanding the graph, generating derivatives) is printed beside it, not counted. The slope is
+the least-squares fit of log(time per iteration) against log(nodes), all measured in this run.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from backends import get_backend  # noqa: E402
 from pinid import Participant, write_urdf  # noqa: E402
-from pinid.identification import solve_start  # noqa: E402
+from pinid.identification import identification_problem, solve_start  # noqa: E402
 from pinid.model import GaitModel  # noqa: E402
 from pinid.swing_path import SwingPath  # noqa: E402
 from pinid.synthetic import make_synthetic_trial  # noqa: E402
@@ -58,15 +61,22 @@ def main() -> None:
           f"{result.iterations} iterations, {result.wall_time_s:.1f} s "
           f"({result.wall_time_s / max(result.iterations, 1):.3f} s/iteration)")
 
-    print(f"\n{'nodes':>6s} {'iterations':>10s} {'wall s':>8s} {'s/iteration':>12s}")
+    print(f"\n{'nodes':>6s} {'iterations':>10s} {'solve s':>8s} {'build s':>8s} "
+          f"{'s/iteration':>12s}")
     sizes, per_iteration = [101, 251, 501, 1001], []
-    limited = get_backend("ipopt", max_iter=args.iterations)
+    # record_time: CasADi reports the solve's own wall time (t_wall_total), without the build
+    limited = get_backend("ipopt", max_iter=args.iterations,
+                          casadi_options={"record_time": True})
     for nodes in sizes:
+        problem, _, _ = identification_problem(resample(trial, nodes), model, path, seed=1,
+                                               stage0_backend=limited)
         start = time.perf_counter()
-        run = solve_start(resample(trial, nodes), model, limited, path, seed=1)
+        run = limited.solve(problem.nlp)
         wall = time.perf_counter() - start
-        per_iteration.append(wall / max(run.iterations, 1))
-        print(f"{nodes:6d} {run.iterations:10d} {wall:8.2f} {per_iteration[-1]:12.4f}")
+        solve_s = float(run.stats["t_wall_total"])
+        per_iteration.append(solve_s / max(run.iterations, 1))
+        print(f"{nodes:6d} {run.iterations:10d} {solve_s:8.2f} {wall - solve_s:8.2f} "
+              f"{per_iteration[-1]:12.4f}", flush=True)
     slope = np.polyfit(np.log(sizes), np.log(per_iteration), 1)[0]
     print(f"\nlog-log slope of time per iteration against nodes: {slope:.2f}")
 
