@@ -2,8 +2,8 @@
 
 The pieces of the shared benchmark problem (start gains, cropping, least-squares residuals
 that enable Gauss-Newton), and a slow comparison on a 2-s crop. From the benchmark's x0 the
-two solvers end in *different* local minima of this nonconvex NLP (sqp-osqp's is lower, on
-the 2-s crop and on the 10-s problem of ``bench/backends.py --problems gait-id``); the slow
+two solvers end in *different* local minima of this nonconvex NLP (sqp-osqp's is lower on
+the 2-s crop, higher on the 10-s problem of ``bench/backends.py --problems gait-id``); the slow
 test checks what can be checked: each solver confirms the other's optimum (IPOPT
 warm-started at sqp-osqp's point stays there; sqp-osqp started at IPOPT's x converges to
 IPOPT's optimum), to 1e-6 in the objective and 1e-4 in the gains.
