@@ -57,7 +57,8 @@ def main() -> None:
     path = SwingPath.from_dict(trial.truth["swing_path"])
 
     result = solve_start(trial, model, get_backend("ipopt"), path, seed=1)
-    print(f"10-s identification, {len(trial.time_s)} nodes, IPOPT: {result.status}, "
+    print(f"10-s identification (whole staged start, builds included), "
+          f"{len(trial.time_s)} nodes, IPOPT: {result.status}, "
           f"{result.iterations} iterations, {result.wall_time_s:.1f} s "
           f"({result.wall_time_s / max(result.iterations, 1):.3f} s/iteration)")
 
@@ -73,6 +74,8 @@ def main() -> None:
         start = time.perf_counter()
         run = limited.solve(problem.nlp)
         wall = time.perf_counter() - start
+        if "t_wall_total" not in run.stats:
+            raise SystemExit(f"{nodes} nodes: IPOPT did not run ({run.message})")
         solve_s = float(run.stats["t_wall_total"])
         per_iteration.append(solve_s / max(run.iterations, 1))
         print(f"{nodes:6d} {run.iterations:10d} {solve_s:8.2f} {wall - solve_s:8.2f} "
