@@ -30,7 +30,8 @@ def relative_errors(gains) -> dict[str, float]:
 def assert_recovered(result) -> None:
     """The measured guarantee of the best default-formulation start from wrong gains: P1, P2
     within 2 %, hip gains within 10 %, knee gains within 25 % (at 0.5° noise their standard
-    errors are 13–26 %), R² ≥ 0.99, and every gain within three standard errors of the truth."""
+    errors are 13–26 %), R² ≥ 0.99, and every gain not on a bound within three standard errors
+    of the truth."""
     best = result.best
     assert best is not None, [s.message for s in result.starts]
     errors = relative_errors(best.gains)

@@ -7,10 +7,10 @@ Best of three starts 30–50 % off the truth (P1, P2 at ±40–50 %), one after 
 +7.1 %/−6.0 %, Kp/Kd knee −7.8 %/−15.7 %, 618 iterations; starts 2 and 3 end in poor local
 minima (RMS 4.56° and 5.71°, gains 25–125 % off), so the lowest RMS picks start 1. The three
 take 16 min one after another (948 s in a clean-clone run). Asserted on the best: P1, P2
-within 2 %, hip gains within 10 %, knee gains within 25 %, every gain within three of its
-standard errors. The knee's 10 % of
-issue #5 is below what the trial holds (standard errors at the truth 13–26 %, asserted in the
-same test). S1 (one start) is in ``test_identification_default.py``.
+within 2 %, hip gains within 10 %, knee gains within 25 %, every gain not on a bound within
+three of its standard errors. The knee's 10 % of issue #5 is below what the trial holds
+(standard errors at the truth 13–26 %, asserted in the same test). S1 (one start) is in
+``test_identification_default.py``.
 """
 
 import pytest

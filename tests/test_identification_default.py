@@ -9,8 +9,8 @@ Measured: P1 −0.4…−0.5 %, P2 +0.2…+0.3 %, Kp/Kd hip +1.4…−6.3 % / �
 The ranges are two machines and two evaluation orders of the same NLP: the knee gains are
 loosely pinned by the data (standard errors at the truth 25.4 % and 13.7 %), so rounding moves
 the solver along them. Asserted: P1, P2 within 2 %, hip gains within 10 %, knee gains within
-25 %, every gain within three of its standard errors. F1 (best of three starts) is in
-``test_identification.py``.
+25 %, every gain not on a bound within three of its standard errors. F1 (best of three
+starts) is in ``test_identification.py``.
 """
 
 import pytest
