@@ -2,13 +2,15 @@
 
     PYTHONPATH=. python bench/backends.py                 # cart-pole N = 100, 400, 1000 and
                                                           # the 10-s gait identification
+                                                          # from two starts
     PYTHONPATH=. python bench/backends.py --problems cartpole --nodes 100 400
     PYTHONPATH=. python bench/backends.py --problems gait-id --nodes 2 10
 
 Problems are registered in ``PROBLEMS`` as ``name -> (callable(size) -> NLP, default sizes)``
 with :func:`register_problem`.  ``cartpole``: size = nodes.  ``gait-id``: size = trial
 seconds (50 nodes per second; 10 s = 501 nodes), the closed-loop identification NLP of
-:mod:`pinid.benchmark` (free gains, x0 = IPOPT stage-0 solution with fixed start gains); its
+:mod:`pinid.benchmark` (free gains, x0 = IPOPT stage-0 solution with the gains 30-50 % off the
+truth); ``gait-id-near``: the same with the gains 7.5-12.5 % off; their
 synthetic trial is made once (about two minutes) and cached in ``$PINID_BENCH_CACHE``.
 Each (problem, size, backend) is solved once to build/cache the solver, then timed over
 ``--repeat`` solves (best wall time is reported; the first, cold, solve is shown too).
@@ -43,10 +45,11 @@ def register_problem(name: str, make: Callable[[int], NLP], sizes: Sequence[int]
 register_problem("cartpole", lambda N: P.cartpole_swingup(N).nlp, (100, 400, 1000))
 
 
-def _identification(seconds: int) -> NLP:
-    from pinid.benchmark import identification_benchmark
+def _identification(seconds: int, near: bool = False) -> NLP:
+    from pinid.benchmark import NEAR_START_GAINS, START_GAINS, identification_benchmark
 
-    return identification_benchmark(float(seconds), progress=True).nlp
+    start = NEAR_START_GAINS if near else START_GAINS
+    return identification_benchmark(float(seconds), progress=True, start_gains=start).nlp
 
 
 def _gait_sqp_options() -> dict:
@@ -56,6 +59,8 @@ def _gait_sqp_options() -> dict:
 
 
 register_problem("gait-id", _identification, (10,), {"sqp-osqp": _gait_sqp_options()})
+register_problem("gait-id-near", lambda s: _identification(s, near=True), (10,),
+                 {"sqp-osqp": _gait_sqp_options()})
 
 
 def run(problems, backends, repeat=1, sizes=None, options=None):
@@ -97,7 +102,7 @@ def run(problems, backends, repeat=1, sizes=None, options=None):
 
 
 def print_table(rows):
-    hdr = (f"{'problem':10s} {'N':>5s} {'n':>6s} {'m':>6s} {'backend':10s} {'status':16s} "
+    hdr = (f"{'problem':12s} {'N':>5s} {'n':>6s} {'m':>6s} {'backend':10s} {'status':16s} "
            f"{'iter':>5s} {'time[s]':>9s} {'cold[s]':>9s} {'objective':>18s} {'viol':>8s} "
            f"{'x ipopt':>8s} {'rel f':>8s}")
     print(hdr)
@@ -105,7 +110,7 @@ def print_table(rows):
     for r in rows:
         ratio = f"{r['ratio']:8.2f}" if r["ratio"] is not None else f"{'-':>8s}"
         rel = f"{r['rel_f']:8.1e}" if r.get("rel_f") is not None else f"{'-':>8s}"
-        print(f"{r['problem'][:10]:10s} {r['size']:5d} {r['n']:6d} {r['m']:6d} "
+        print(f"{r['problem'][:12]:12s} {r['size']:5d} {r['n']:6d} {r['m']:6d} "
               f"{r['backend']:10s} {r['status']:16s} {r['iters']:5d} {r['time']:9.4f} "
               f"{r['cold']:9.4f} {r['objective']:18.10f} {r['viol']:8.1e} {ratio} {rel}")
     if any(r["status"].endswith("*") for r in rows):
@@ -115,11 +120,11 @@ def print_table(rows):
         print("\nsqp-osqp time split [s] (best run):")
         keys = ["build", "eval", "hess", "convexify", "direct", "qp", "line_search", "kkt",
                 "total"]
-        print(f"{'problem':10s} {'N':>5s} " + " ".join(f"{k:>11s}" for k in keys)
+        print(f"{'problem':12s} {'N':>5s} " + " ".join(f"{k:>11s}" for k in keys)
               + f" {'qp_iters':>9s} {'direct':>7s} {'fallbk':>7s}")
         for r in prof_rows:
             p = r["profile"]
-            print(f"{r['problem'][:10]:10s} {r['size']:5d} "
+            print(f"{r['problem'][:12]:12s} {r['size']:5d} "
                   + " ".join(f"{p.get(k, 0.0):11.4f}" for k in keys)
                   + f" {p.get('qp_iters', 0):9d} {p.get('direct_steps', 0):7d}"
                   f" {p.get('direct_fallbacks', 0):7d}")

@@ -3,7 +3,8 @@
 The problem is what :func:`pinid.identification.solve_start` solves after its stage 0: the
 closed-loop collocation with the six gains free, on a synthetic trial of the reference body
 (1.80 m, 75 kg, 1.2 m/s, seed 1), from x0 = the IPOPT stage-0 solution with the gains at a
-fixed start 30-50 % off the truth. Every backend then solves the same NLP from the same x0.
+fixed start: :data:`START_GAINS` (30-50 % off the truth) or :data:`NEAR_START_GAINS`
+(7.5-12.5 % off). Every backend then solves the same NLP from the same x0.
 
 It is the *paper's* formulation (:data:`SETTINGS`: one open-loop torque per node, no contact
 constraints, a torque-rate prior 0.1, no fixed-gain stage) on a trial whose open-loop torques
@@ -39,6 +40,9 @@ SEED = 1
 # A start 30-50 % off the synthetic truth (P1 0.7, P2 0.85, Kp/Kd hip 1200/150, knee 800/120).
 START_GAINS = Gains(P1=1.05, P2=0.425, Kp_hip=1800.0, Kd_hip=105.0, Kp_knee=560.0,
                     Kd_knee=168.0)
+# A start 7.5-12.5 % off the truth: a quarter of START_GAINS' offsets, same signs.
+NEAR_START_GAINS = Gains(P1=0.7875, P2=0.74375, Kp_hip=1350.0, Kd_hip=138.75, Kp_knee=740.0,
+                         Kd_knee=132.0)
 
 # sqp-osqp on this NLP: Gauss-Newton steps (the objective is least squares) until they
 # stall, then the exact Hessian; accurate QPs, always polished; a wall-time cap.
@@ -100,17 +104,19 @@ def crop_trial(trial: Trial, seconds: float) -> Trial:
                                name=f"{trial.name}_{seconds:g}s")
 
 
-def identification_benchmark(seconds: float = DURATION_S, progress: bool = False):
+def identification_benchmark(seconds: float = DURATION_S, progress: bool = False,
+                             start_gains: Gains = START_GAINS):
     """The closed-loop identification problem (free gains) on the first ``seconds`` of the
-    reference trial; cached per duration. Returns a ClosedLoopProblem (``.nlp`` has x0)."""
-    key = ("problem", float(seconds))
+    reference trial, its x0 the IPOPT stage-0 solution with the gains at ``start_gains``;
+    cached per duration and start. Returns a ClosedLoopProblem (``.nlp`` has x0)."""
+    key = ("problem", float(seconds), tuple(start_gains.to_array()))
     if key not in _CACHE:
         trial = reference_trial(progress)
         if seconds < trial.duration_s - 1e-9:
             trial = crop_trial(trial, seconds)
         path = SwingPath.from_dict(trial.truth["swing_path"])
         problem, _, _ = identification_problem(trial, reference_model(), path, seed=SEED,
-                                               initial_gains=START_GAINS,
+                                               initial_gains=start_gains,
                                                stage0_backend="ipopt", settings=SETTINGS)
         _CACHE[key] = problem
     return _CACHE[key]

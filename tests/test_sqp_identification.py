@@ -1,12 +1,14 @@
 """sqp-osqp against IPOPT on the gait identification NLP (issue #6).
 
 The pieces of the shared benchmark problem (start gains, cropping, least-squares residuals
-that enable Gauss-Newton), and a slow comparison on a 2-s crop. From the benchmark's x0 the
-two solvers end in *different* local minima of this nonconvex NLP (sqp-osqp's is lower on
-the 2-s crop, higher on the 10-s problem of ``bench/backends.py --problems gait-id``); the slow
-test checks what can be checked: each solver confirms the other's optimum (IPOPT
-warm-started at sqp-osqp's point stays there; sqp-osqp started at IPOPT's x converges to
-IPOPT's optimum), to 1e-6 in the objective and 1e-4 in the gains.
+that enable Gauss-Newton), and slow comparisons on a 2-s crop and on the 10-s problem from
+the near start. From the same x0 the two solvers end in *different* local minima of this
+nonconvex NLP, each a KKT point the other solver accepts: sqp-osqp's is lower on the 2-s
+crop and, from the near start, on the 10-s problem (0.16 %); from the far start of
+``bench/backends.py --problems gait-id`` it is higher (0.732 against 0.526, Kp_hip 507
+against 1849). The slow tests check what can be checked: each solver confirms the other's
+optimum (IPOPT warm-started at sqp-osqp's point stays there; sqp-osqp started at IPOPT's x
+converges to IPOPT's optimum), to 1e-6 in the objective and 1e-4 in the gains.
 """
 
 import casadi as ca
@@ -19,10 +21,12 @@ from pinid.identification import tracking_objective
 from pinid.synthetic import TRUE_GAINS
 
 
-def test_start_gains_30_to_50_percent_off_truth():
-    start, truth = B.START_GAINS.to_array(), TRUE_GAINS.to_array()
+@pytest.mark.parametrize("name, low, high", [("START_GAINS", 0.3, 0.5),
+                                              ("NEAR_START_GAINS", 0.075, 0.125)])
+def test_start_gains_off_truth(name, low, high):
+    start, truth = getattr(B, name).to_array(), TRUE_GAINS.to_array()
     off = np.abs(start - truth) / np.abs(truth)
-    assert np.all((off >= 0.3 - 1e-12) & (off <= 0.5 + 1e-12)), off
+    assert np.all((off >= low - 1e-12) & (off <= high + 1e-12)), off
 
 
 def test_crop_trial_keeps_window_and_events(reference_participant):
@@ -67,11 +71,8 @@ def _agree(problem, a, b):
     assert np.all(np.abs(ga - gb) <= 1e-4 * np.abs(ga)), (ga, gb)
 
 
-@pytest.mark.slow
-def test_sqp_and_ipopt_confirm_each_others_optimum_2s(request):
-    if "slow" not in (request.config.getoption("markexpr", "") or ""):
-        pytest.skip("slow: select with -m slow")
-    problem = B.identification_benchmark(2.0)
+def _confirm_each_other(problem):
+    """IPOPT and sqp-osqp from the problem's x0; each confirms the other's optimum."""
     nlp = problem.nlp
     ipopt = get_backend("ipopt").solve(nlp)
     assert ipopt.converged, ipopt.message
@@ -91,3 +92,25 @@ def test_sqp_and_ipopt_confirm_each_others_optimum_2s(request):
     back = sqp.solve(nlp, x0=ipopt.x)
     assert back.status is Status.CONVERGED and "acceptable" not in back.message, back.message
     _agree(problem, ipopt, back)
+    return ipopt, res
+
+
+def _slow_only(request):
+    if "slow" not in (request.config.getoption("markexpr", "") or ""):
+        pytest.skip("slow: select with -m slow")
+
+
+@pytest.mark.slow
+def test_sqp_and_ipopt_confirm_each_others_optimum_2s(request):
+    _slow_only(request)
+    _confirm_each_other(B.identification_benchmark(2.0))
+
+
+@pytest.mark.slow
+def test_sqp_and_ipopt_confirm_each_others_optimum_10s_near_start(request):
+    """The 10-s identification from gains 7.5-12.5 % off: sqp-osqp converges (34 iterations
+    measured, IPOPT 97) to a neighbouring minimum 0.16 % below IPOPT's (Kp_hip 4 % apart)."""
+    _slow_only(request)
+    problem = B.identification_benchmark(10.0, start_gains=B.NEAR_START_GAINS)
+    ipopt, sqp = _confirm_each_other(problem)
+    assert sqp.objective <= ipopt.objective * (1 + 1e-6)  # not a worse local minimum
