@@ -95,22 +95,15 @@ def _confirm_each_other(problem):
     return ipopt, res
 
 
-def _slow_only(request):
-    if "slow" not in (request.config.getoption("markexpr", "") or ""):
-        pytest.skip("slow: select with -m slow")
-
-
 @pytest.mark.slow
-def test_sqp_and_ipopt_confirm_each_others_optimum_2s(request):
-    _slow_only(request)
+def test_sqp_and_ipopt_confirm_each_others_optimum_2s():
     _confirm_each_other(B.identification_benchmark(2.0))
 
 
 @pytest.mark.slow
-def test_sqp_and_ipopt_confirm_each_others_optimum_10s_near_start(request):
+def test_sqp_and_ipopt_confirm_each_others_optimum_10s_near_start():
     """The 10-s identification from gains 7.5-12.5 % off: sqp-osqp converges (34 iterations
     measured, IPOPT 97) to a neighbouring minimum 0.16 % below IPOPT's (Kp_hip 4 % apart)."""
-    _slow_only(request)
     problem = B.identification_benchmark(10.0, start_gains=B.NEAR_START_GAINS)
     ipopt, sqp = _confirm_each_other(problem)
     assert sqp.objective <= ipopt.objective * (1 + 1e-6)  # not a worse local minimum

@@ -26,9 +26,7 @@ def test_cartpole_matches_ipopt(N):
 
 
 @pytest.mark.slow
-def test_cartpole_1000_matches_ipopt(request):
-    if "slow" not in (request.config.getoption("markexpr", "") or ""):
-        pytest.skip("slow: select with -m slow")
+def test_cartpole_1000_matches_ipopt():
     _compare_cartpole(1000)
 
 
