@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -25,7 +24,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from backends import get_backend  # noqa: E402
-from pinid import Participant, write_urdf  # noqa: E402
+from pinid import Participant  # noqa: E402
 from pinid.identification import identification_problem, solve_start  # noqa: E402
 from pinid.model import GaitModel  # noqa: E402
 from pinid.swing_path import SwingPath  # noqa: E402
@@ -46,9 +45,8 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=25,
                         help="IPOPT iterations timed per size in the scaling runs")
     args = parser.parse_args()
-    folder = Path(tempfile.mkdtemp(prefix="pinid-bench-"))
     participant = Participant(1.80, 75.0, "S1")
-    model = GaitModel.from_urdf(write_urdf(participant, folder / "S1.urdf"))
+    model = GaitModel.from_participant(participant)
     if args.trial:
         trial = load_trial(args.trial)
     else:

@@ -12,7 +12,6 @@ start for a 10-s trial on one core.
 from __future__ import annotations
 
 import argparse
-import tempfile
 from pathlib import Path
 
 import pinid
@@ -33,8 +32,7 @@ def main() -> None:
     args = parser.parse_args()
 
     participant = pinid.Participant(height_m=args.height, mass_kg=args.mass, name="example")
-    urdf = pinid.write_urdf(participant, Path(tempfile.mkdtemp()) / "example.urdf")
-    model = GaitModel.from_urdf(urdf)
+    model = GaitModel.from_participant(participant)
     made = make_synthetic_trial(model, participant, belt_speed_mps=1.2,
                                 duration_s=args.duration, progress=True)
     result = identify(made.trial, backend="ipopt", starts=args.starts, seed=1,

@@ -69,6 +69,25 @@ class Participant:
             )
         object.__setattr__(self, "segment_lengths_m", lengths)
 
+    def to_dict(self) -> dict:
+        """The participant as plain JSON data (inverse of :meth:`from_dict`)."""
+        return {"name": self.name, "sex": self.sex, "height_m": self.height_m,
+                "mass_kg": self.mass_kg, "segment_lengths_m": dict(self.segment_lengths_m)}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> Participant:
+        """A participant from :meth:`to_dict`'s layout; unknown keys are an error."""
+        if not isinstance(data, dict):
+            raise ParticipantError("participant", "is not an object",
+                                   "height_m, mass_kg, name, sex")
+        unknown = set(data) - {"name", "sex", "height_m", "mass_kg", "segment_lengths_m"}
+        if unknown:
+            raise ParticipantError("participant", f"has unknown fields {sorted(unknown)}",
+                                   "height_m, mass_kg, name, sex, segment_lengths_m")
+        return cls(height_m=data.get("height_m"), mass_kg=data.get("mass_kg"),
+                   name=data.get("name", "participant"), sex=data.get("sex", "unspecified"),
+                   segment_lengths_m=data.get("segment_lengths_m") or {})
+
     def segment_length_m(self, segment: str) -> float:
         """Length of ``segment`` (measured if given, else Winter fraction of height)."""
         return self.segment_lengths_m.get(segment, WINTER_TABLE[segment][1] * self.height_m)

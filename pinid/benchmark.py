@@ -31,7 +31,6 @@ from .identification import IdentificationSettings, identification_problem
 from .model import GaitModel
 from .swing_path import SwingPath
 from .trial import GaitEvents, Trial, load_trial, save_trial
-from .urdf import write_urdf
 
 PARTICIPANT = Participant(1.80, 75.0, "S1")
 SPEED_MPS = 1.2
@@ -65,7 +64,7 @@ def cache_dir() -> Path:
 
 def reference_model() -> GaitModel:
     if "model" not in _CACHE:
-        _CACHE["model"] = GaitModel.from_urdf(write_urdf(PARTICIPANT, cache_dir() / "S1.urdf"))
+        _CACHE["model"] = GaitModel.from_participant(PARTICIPANT)
     return _CACHE["model"]
 
 

@@ -49,14 +49,11 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
     return 0
 
 
-def _model_for(participant: Participant, out_dir: Path | None = None):
-    """Write the participant's URDF (next to the output, or in a temporary folder) and load it."""
-    import tempfile
-
+def _model_for(participant: Participant):
+    """The participant's gait model, built in memory (no file is written)."""
     from .model import GaitModel
 
-    folder = out_dir or Path(tempfile.mkdtemp(prefix="pinid-"))
-    return GaitModel.from_urdf(write_urdf(participant, folder / f"{participant.name}.urdf"))
+    return GaitModel.from_participant(participant)
 
 
 def _cmd_synth(args: argparse.Namespace) -> int:

@@ -45,8 +45,8 @@ def run_demo(out_dir: Path) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     participant = DEMO_PARTICIPANT
     _segment_table(participant)
+    model = GaitModel.from_participant(participant)
     urdf_path = write_urdf(participant, out_dir / f"{participant.name}.urdf")
-    model = GaitModel.from_urdf(urdf_path)
     print(f"URDF: {urdf_path} (dynamics built through the Pinocchio–CasADi bridge)")
 
     print(f"\n1. Periodic gait at {DEMO_SPEED_MPS} m/s by predictive simulation")

@@ -36,15 +36,16 @@ import numpy as np
 
 from backends import Backend, get_backend
 
+from .anthropometry import Participant
 from .closed_loop import TORQUE_KNOT_INTERVAL, build_closed_loop_problem, masked_torque_rate
 from .controller import GAIN_BOUNDS, GAIN_NAMES, Gains
 from .conventions import LEG_JOINTS
 from .errors import InputError
+from .io.atomic import write_text_atomic
 from .model import GaitModel
 from .phases import phase_schedule
 from .swing_path import SwingPath, fit_swing_path, measured_swings
 from .trial import Trial
-from .urdf import write_text_atomic
 
 RESULT_FORMAT = "pinid-identification-result"
 TRACKING_WEIGHT = 0.99
@@ -408,7 +409,7 @@ class IdentificationResult:
     swing_path: SwingPath
     time_s: np.ndarray
     trial_file: str | None = None
-    urdf: str | None = None
+    participant: Participant | None = None
     settings: IdentificationSettings = field(default_factory=lambda: IdentificationSettings())
 
     @property
@@ -447,7 +448,7 @@ class IdentificationResult:
             "backend": self.backend,
             "trial": self.trial_name,
             "trial_file": self.trial_file,
-            "urdf": self.urdf,
+            "participant": self.participant.to_dict() if self.participant else None,
             "swing_path": self.swing_path.to_dict(),
             "settings": asdict(self.settings),
             "best": best_dict,
@@ -477,9 +478,7 @@ def resolve_swing_path(choice: SwingPath | str, trial: Trial, model: GaitModel) 
 
 
 def _worker(args):
-    trial, urdf_path, backend, swing_path, seed, gain_bounds, gains, settings = args
-    model = GaitModel.from_urdf(urdf_path)
-    return solve_start(trial, model, backend, swing_path, seed, gain_bounds, gains, settings)
+    return solve_start(*args)
 
 
 def identify(
@@ -489,7 +488,6 @@ def identify(
     seed: int = 0,
     workers: int = 1,
     model: GaitModel | None = None,
-    urdf_path: str | os.PathLike | None = None,
     swing_path: SwingPath | str = "auto",
     gain_bounds: dict[str, tuple[float, float]] | None = None,
     initial_gains: list[Gains] | None = None,
@@ -516,13 +514,7 @@ def identify(
         raise InputError("workers", f"{workers} is out of range", "1 to 64")
     solver = get_backend(backend) if isinstance(backend, str) else backend
     if model is None:
-        if urdf_path is None:
-            from .urdf import write_urdf
-
-            folder = Path(os.environ.get("TMPDIR", "/tmp"))
-            name = f"pinid_{trial.participant.name}.urdf"
-            urdf_path = write_urdf(trial.participant, folder / name)
-        model = GaitModel.from_urdf(urdf_path)
+        model = GaitModel.from_participant(trial.participant)
     path = resolve_swing_path(swing_path, trial, model)
     seeds = [seed + i for i in range(starts)]
     results: list[StartResult] = []
@@ -534,14 +526,14 @@ def identify(
                                        settings))
             bar(results[-1])
     else:
-        jobs = [(trial, str(model.urdf_path), solver, path, s, gain_bounds, gains, settings)
+        jobs = [(trial, model, solver, path, s, gain_bounds, gains, settings)
                 for s, gains in zip(seeds, chosen, strict=True)]
         with ProcessPoolExecutor(max_workers=workers) as pool:
             for result in pool.map(_worker, jobs):
                 results.append(result)
                 bar(result)
     return IdentificationResult(solver.name, trial.name, results, dict(trial.truth), path,
-                                trial.time_s, urdf=str(Path(model.urdf_path).resolve()),
+                                trial.time_s, participant=trial.participant,
                                 settings=settings or IdentificationSettings())
 
 

@@ -43,25 +43,57 @@ class GaitModel:
     ``gravity=False`` or ``contact=None`` switch those effects off (for energy checks).
     """
 
-    urdf_path: Path
-    functions: ModelFunctions
+    urdf_xml: str
+    functions: ModelFunctions = field(repr=False, compare=False)
     contact: ContactParameters | None = field(default_factory=ContactParameters)
     gravity: bool = True
 
     @classmethod
-    def from_urdf(cls, path: str | os.PathLike, contact: ContactParameters | None = None,
+    def from_urdf(cls, urdf: str | os.PathLike, contact: ContactParameters | None = None,
                   *, with_contact: bool = True, gravity: bool = True) -> GaitModel:
-        """Build all Functions for the URDF at ``path`` (≈ 0.1 s)."""
-        path = Path(path)
-        if not path.is_file():
-            raise InputError("urdf", f"{path} does not exist", "a URDF file written by pinid")
-        functions = build_functions(path, MODEL_FRAMES)
+        """Build all Functions from a URDF: a file path or the XML text itself (≈ 0.1 s).
+
+        The model keeps the XML, not the path: it is a value that pickles by its XML.
+        """
+        if isinstance(urdf, str) and urdf.lstrip().startswith("<"):
+            xml = urdf
+        else:
+            path = Path(urdf)
+            if not path.is_file():
+                raise InputError("urdf", f"{path} does not exist or is not a regular file",
+                                 "a URDF file written by pinid")
+            try:
+                xml = path.read_text(encoding="utf-8")
+            except (OSError, UnicodeDecodeError) as error:
+                raise InputError("urdf", f"{path} cannot be read ({error})",
+                                 "a readable URDF file") from None
+        return cls.from_xml(xml, contact, with_contact=with_contact, gravity=gravity)
+
+    @classmethod
+    def from_participant(cls, participant, contact: ContactParameters | None = None,
+                         *, with_contact: bool = True, gravity: bool = True) -> GaitModel:
+        """The gait model of a :class:`~pinid.anthropometry.Participant`, built in memory."""
+        from .urdf import urdf_string
+
+        return cls.from_xml(urdf_string(participant), contact, with_contact=with_contact,
+                            gravity=gravity)
+
+    @classmethod
+    def from_xml(cls, xml: str, contact: ContactParameters | None = None,
+                 *, with_contact: bool = True, gravity: bool = True) -> GaitModel:
+        """Build all Functions from URDF XML text."""
+        functions = build_functions(xml, MODEL_FRAMES)
         if tuple(functions.joint_names[-NQ:]) != COORDINATES:
-            raise InputError("urdf", f"{path} has joints {functions.joint_names}",
+            raise InputError("urdf", f"the model has joints {functions.joint_names}",
                              f"the pinid gait model's joints {COORDINATES}")
         if with_contact and contact is None:
             contact = ContactParameters()
-        return cls(path, functions, contact if with_contact else None, gravity)
+        return cls(xml, functions, contact if with_contact else None, gravity)
+
+    def __reduce__(self):
+        # Pickle by the XML: a worker process rebuilds the Functions (≈ 0.1 s) instead of
+        # receiving a dozen serialized CasADi graphs.
+        return (_rebuild, (self.urdf_xml, self.contact, self.gravity))
 
     # --- Pinocchio's Functions -------------------------------------------------------------
     @property
@@ -95,7 +127,7 @@ class GaitModel:
     def _pinocchio_model(self):
         import pinocchio
 
-        return pinocchio.buildModelFromUrdf(str(self.urdf_path))
+        return pinocchio.buildModelFromXML(self.urdf_xml)
 
     @property
     def leg_length_m(self) -> float:
@@ -180,3 +212,7 @@ class GaitModel:
         if self.gravity:
             value = value + self.functions.potential_energy(q)
         return ca.Function("energy", [q, v], [value])
+
+
+def _rebuild(xml: str, contact: ContactParameters | None, gravity: bool) -> GaitModel:
+    return GaitModel.from_xml(xml, contact, with_contact=contact is not None, gravity=gravity)

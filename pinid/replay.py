@@ -53,7 +53,8 @@ import numpy as np
 from .anthropometry import Participant
 from .conventions import CONTACT_FRAMES, GRAVITY_MPS2
 from .errors import InputError, PinidError
-from .urdf import urdf_string, write_text_atomic
+from .io.atomic import write_text_atomic
+from .urdf import urdf_string
 
 with warnings.catch_warnings():  # pyzmq >= 27 warns on import through meshcat
     warnings.simplefilter("ignore")
@@ -187,16 +188,13 @@ def _source_from_result(data: dict, base_dir: Path, name: str) -> ReplaySource:
     if data.get("version") != RESULT_VERSION:
         raise InputError("version", f"{data.get('version')!r} is unsupported",
                          str(RESULT_VERSION))
-    urdf_path = _resolve(base_dir, data.get("urdf"), "urdf")
-    try:
-        urdf = urdf_path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as error:
-        reason = "does not exist" if isinstance(error, FileNotFoundError) else "is unreadable"
-        raise InputError("urdf", f"{urdf_path} {reason}", "the result's URDF file") from None
     trial_path = _resolve(base_dir, data.get("trial_file"), "trial_file")
     if not trial_path.is_file():
         raise InputError("trial_file", f"{trial_path} does not exist", "the result's trial file")
     trial = load_trial(trial_path)
+    participant = (Participant.from_dict(data["participant"]) if data.get("participant")
+                   else trial.participant)
+    urdf = urdf_string(participant)
     best = data.get("best")
     if not isinstance(best, dict):
         raise InputError("best", "is missing", "an object with the identified trajectory")
@@ -210,7 +208,7 @@ def _source_from_result(data: dict, base_dir: Path, name: str) -> ReplaySource:
         forces = model_grf(urdf, Motion(time_s, q), np.interp(time_s, belt_t, belt_v), contact)
         grf = ForceSeries(time_s, forces, "contact model on the identified motion")
     return ReplaySource(
-        participant=trial.participant, urdf=urdf, motion=Motion(time_s, q),
+        participant=participant, urdf=urdf, motion=Motion(time_s, q),
         belt_time_s=belt_t, belt_speed_mps=belt_v,
         ghost=Motion(np.asarray(trial.time_s, float), np.asarray(trial.q, float)),
         grf=grf, title=f"pinid replay: identification {name} (ghost: measured)", kind="result")

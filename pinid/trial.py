@@ -33,7 +33,7 @@ import numpy as np
 from .anthropometry import Participant
 from .conventions import COORDINATES, SIDES
 from .errors import InputError, TrialFormatError
-from .urdf import write_text_atomic
+from .io.atomic import write_text_atomic
 
 FORMAT_NAME = "pinid-trial"
 FORMAT_VERSION = 1
@@ -94,8 +94,7 @@ class Trial:
             "format": FORMAT_NAME,
             "version": FORMAT_VERSION,
             "name": self.name,
-            "participant": {"name": p.name, "sex": p.sex, "height_m": p.height_m,
-                            "mass_kg": p.mass_kg, "segment_lengths_m": dict(p.segment_lengths_m)},
+            "participant": p.to_dict(),
             "columns": {k: np.asarray(v, float).tolist() for k, v in columns.items()},
             "events": {side: {"heel_strike_s": e.heel_strike_s.tolist(),
                               "toe_off_s": e.toe_off_s.tolist()}
@@ -200,11 +199,7 @@ def trial_from_dict(data: Any, source: str = "trial") -> Trial:
     meta = data.get("participant")
     if not isinstance(meta, dict):
         raise TrialFormatError("participant", "is missing", "height_m, mass_kg, name, sex")
-    participant = Participant(
-        height_m=meta.get("height_m"), mass_kg=meta.get("mass_kg"),
-        name=meta.get("name", "participant"), sex=meta.get("sex", "unspecified"),
-        segment_lengths_m=meta.get("segment_lengths_m") or {},
-    )
+    participant = Participant.from_dict(meta)
     q = np.column_stack([arrays[c] for c in COORDINATE_COLUMNS])
     return Trial(participant, arrays["time_s"], arrays["belt_speed_mps"], q, events,
                  truth=data.get("truth") or {}, name=str(data.get("name", source)))

@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable
 from pathlib import Path
 
 from .anthropometry import TABLE1, Participant
 from .conventions import JOINT_AXIS_Y, PELVIS_FRAME, SIDES
+from .io.atomic import write_text_atomic
 
 # Physiological joint ranges (rad) and effort limits (N m, the identification's torque bound).
 JOINT_LIMITS_RAD: dict[str, tuple[float, float]] = {
@@ -162,24 +162,6 @@ def urdf_string(participant: Participant) -> str:
     ET.indent(robot, space="  ")
     body = ET.tostring(robot, encoding="unicode")
     return f'<?xml version="1.0" encoding="utf-8"?>\n{body}\n'
-
-
-def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
-    """Write ``text`` to ``path`` through a temporary file and a rename (never half-written)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8", newline="\n") as stream:
-            stream.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(temporary, 0o666 & ~umask)  # mkstemp makes 0600; give the file normal rights
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def write_urdf(participant: Participant, path: str | os.PathLike) -> Path:

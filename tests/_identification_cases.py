@@ -1,6 +1,6 @@
 """Synthetic identification cases shared by the slow identification tests."""
 
-from pinid import Participant, table1_participant, write_urdf
+from pinid import Participant, table1_participant
 from pinid.controller import GAIN_BOUNDS, GAIN_NAMES, Gains
 from pinid.model import GaitModel
 from pinid.synthetic import TRUE_GAINS, make_synthetic_trial
@@ -15,7 +15,7 @@ WRONG = [Gains(*(TRUE_GAINS.to_array() * factors)) for factors in (
 
 def synthetic_trial(participant, folder, torque_knot_interval):
     """(model, 10-s trial at 1.2 m/s with 0.5° noise, seed 1) for ``participant``."""
-    model = GaitModel.from_urdf(write_urdf(participant, folder / f"{participant.name}.urdf"))
+    model = GaitModel.from_participant(participant)
     made = make_synthetic_trial(model, participant, 1.2, 10.0, TRUE_GAINS, noise_deg=0.5,
                                 seed=1, torque_knot_interval=torque_knot_interval)
     return model, made.trial

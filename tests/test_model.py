@@ -66,3 +66,22 @@ def test_bad_input():
         GaitModel.from_urdf("/nonexistent.urdf")
     with pytest.raises(InputError, match="stiffness_npm"):
         ContactParameters(stiffness_npm=-1)
+
+
+def test_model_is_a_value_built_in_memory_and_pickled_by_its_xml(reference_participant,
+                                                                  reference_urdf):
+    import pickle
+
+    from pinid.urdf import urdf_string
+
+    model = GaitModel.from_participant(reference_participant)
+    assert model.urdf_xml == urdf_string(reference_participant)
+    from_file = GaitModel.from_urdf(reference_urdf)
+    assert from_file.urdf_xml == model.urdf_xml
+    copy = pickle.loads(pickle.dumps(model))
+    assert copy.urdf_xml == model.urdf_xml and copy.contact == model.contact
+    q, v = np.linspace(-0.2, 0.3, 9), np.linspace(0.5, -0.5, 9)
+    tau = np.linspace(-10.0, 10.0, 6)
+    np.testing.assert_allclose(np.array(copy.forward_dynamics(q, v, tau, 1.2)),
+                               np.array(model.forward_dynamics(q, v, tau, 1.2)), rtol=1e-12)
+    assert len(pickle.dumps(model)) < 2 * len(model.urdf_xml)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pinid import table1_participant, write_urdf
+from pinid import table1_participant
 from pinid.conventions import GRAVITY_MPS2
 from pinid.model import GaitModel
 from pinid.periodic import mirror, periodic_gait, periodic_trial
@@ -40,7 +40,7 @@ def test_table1_bodies_walk_heel_to_toe(name, tmp_path):
     """The continuation alone ends F1 and M3 in a crouched toe-walk (ankle 36–50°, on its
     plantarflexion limit; knee never below 22° for F1) at about 12 % more effort."""
     participant = table1_participant(name)
-    model = GaitModel.from_urdf(write_urdf(participant, tmp_path / f"{name}.urdf"))
+    model = GaitModel.from_participant(participant)
     gait = periodic_gait(model, 1.2)
     assert gait.info["start"] == "direct"
     ankle, knee = np.degrees(gait.q[5]), np.degrees(gait.q[4])

@@ -20,7 +20,7 @@ import umsgpack
 
 import pinid.replay
 from pinid.anthropometry import table1_participant
-from pinid.errors import InputError
+from pinid.errors import InputError, PinidError
 from pinid.replay import (
     GRF_COLUMNS,
     InProcessWindow,
@@ -36,7 +36,6 @@ from pinid.replay import (
     stripe_offset_keys,
 )
 from pinid.trial import GaitEvents, Trial, save_trial
-from pinid.urdf import write_urdf
 
 REPO = Path(__file__).resolve().parent.parent
 CHROMIUM = shutil.which("chromium") or (
@@ -78,13 +77,12 @@ def files(tmp_path_factory):
     folder = tmp_path_factory.mktemp("replay")
     trial = synthetic_trial()
     save_trial(trial, folder / "trial.json")
-    write_urdf(trial.participant, folder / "F1.urdf")
     identified = trial.q.copy()
     identified[:, 3] += 0.35  # hips flexed: the ghost (measured) shows beside the model
     identified[:, 6] += 0.35
     result = {
         "format": "pinid-identification-result", "version": 1,
-        "trial_file": "trial.json", "urdf": "F1.urdf",
+        "trial_file": "trial.json", "participant": trial.participant.to_dict(),
         "best": {"trajectory": {"time_s": trial.time_s[::2].tolist(),
                                 "q": identified[::2].tolist()}},
     }
@@ -215,20 +213,21 @@ def test_bad_input_gives_one_line_error(tmp_path, capsys):
     not_json = tmp_path / "notes.txt"
     not_json.write_text("hello")
     save_trial(synthetic_trial(duration_s=0.5), tmp_path / "trial.json")
-    no_urdf = tmp_path / "no_urdf.json"
-    no_urdf.write_text(json.dumps({
+    bad_body = tmp_path / "bad_body.json"
+    bad_body.write_text(json.dumps({
         "format": "pinid-identification-result", "version": 1, "trial_file": "trial.json",
-        "urdf": "missing.urdf", "best": {"trajectory": {"time_s": [0, 1], "q": [[0] * 9] * 2}}}))
+        "participant": {"name": "X", "height_m": 9.0, "mass_kg": 70.0},
+        "best": {"trajectory": {"time_s": [0, 1], "q": [[0] * 9] * 2}}}))
     cases = {other: "neither a pinid trial nor", not_json: "not a JSON file",
-             no_urdf: "missing.urdf does not exist", tmp_path / "absent.json": "does not exist"}
+             bad_body: "height_m", tmp_path / "absent.json": "does not exist"}
     for path, text in cases.items():
         assert main([str(path), "--html", str(tmp_path / "out.html")]) == 2
         error = capsys.readouterr().err
         assert error.startswith("pinid: error: ") and text in error, error
         assert error.count("\n") == 1, error
     assert not (tmp_path / "out.html").exists()
-    with pytest.raises(InputError, match="urdf"):
-        load_replay_source(no_urdf)
+    with pytest.raises(PinidError, match="height_m"):
+        load_replay_source(bad_body)
     assert main([str(tmp_path / "trial.json"), "--speed", "0"]) == 2
     assert "speed" in capsys.readouterr().err
 

@@ -11,12 +11,11 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from ..io.atomic import atomic_target, write_text_atomic
 from .evaluation import METHOD_LABEL, METHODS, TESTS, pool_errors
 from .pipeline import StudyResult
 
@@ -36,23 +35,6 @@ MD_SCALE = {
 
 
 # ------------------------------------------------------------------------------ file helpers
-def _atomic_bytes(path: Path, data: bytes):
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def _atomic_text(path: Path, text: str):
-    _atomic_bytes(path, text.encode("utf-8"))
-
-
 def _csv_text(header, rows) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -191,15 +173,8 @@ def errors_rows(study: StudyResult, test: str):
 
 # ------------------------------------------------------------------------------------ figures
 def _savefig(fig, path: Path):
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".png", dir=path.parent)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=110, format="png")
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    with atomic_target(path, suffix=".png") as temporary:
+        fig.savefig(temporary, dpi=110, format="png")
 
 
 def error_figure(study: StudyResult, test: str, path: Path):
@@ -305,35 +280,35 @@ def write_report(study: StudyResult, out_dir) -> dict:
           "removed at 3 scaled MAD per test and method (pooled over subjects).\n"]
     for test, (stem, _, _) in TABLES.items():
         h, rows = stat_table(study, test)
-        _atomic_text(out / f"{stem}.csv", _csv_text(h, rows))
+        write_text_atomic(out / f"{stem}.csv", _csv_text(h, rows))
         tmd = stat_table_md(study, test)
-        _atomic_text(out / f"{stem}.md", tmd)
+        write_text_atomic(out / f"{stem}.md", tmd)
         md.append(tmd)
         eh, er = errors_rows(study, test)
-        _atomic_text(out / f"errors_{test}.csv", _csv_text(eh, er))
+        write_text_atomic(out / f"errors_{test}.csv", _csv_text(eh, er))
         paths[stem] = out / f"{stem}.csv"
     h, rows = falls_table(study)
-    _atomic_text(out / "table6_falls.csv", _csv_text(h, rows))
+    write_text_atomic(out / "table6_falls.csv", _csv_text(h, rows))
     t6 = "### Table 6: falls in one-step simulations (per subject)\n\n" + _md_table(h, rows)
-    _atomic_text(out / "table6_falls.md", t6)
+    write_text_atomic(out / "table6_falls.md", t6)
     md.append(t6)
     h, rows = thresholds_table(study)
-    _atomic_text(out / "table2_thresholds.csv", _csv_text(h, rows))
+    write_text_atomic(out / "table2_thresholds.csv", _csv_text(h, rows))
     t2 = ("### Table 2: SINDY thresholds (logarithmic mean of the per-subject knees)\n\n"
           + _md_table(h, [[a, f"{b:.3g}"] for a, b in rows]))
-    _atomic_text(out / "table2_thresholds.md", t2)
+    write_text_atomic(out / "table2_thresholds.md", t2)
     md.append(t2)
     h, rows = k_error_table(study)
-    _atomic_text(out / "k_errors.csv", _csv_text(h, rows))
+    write_text_atomic(out / "k_errors.csv", _csv_text(h, rows))
     tk = ("### Controller recovery: ||K − K_true||_F / ||K_true||_F\n\n"
           + _md_table(h, [[r[0]] + [_fmt(v, 1, 3) for v in r[1:4]] + r[4:] for r in rows]))
-    _atomic_text(out / "k_errors.md", tk)
+    write_text_atomic(out / "k_errors.md", tk)
     md.append(tk)
     h, rows = wilcoxon_table(study)
-    _atomic_text(out / "wilcoxon.csv", _csv_text(h, rows))
+    write_text_atomic(out / "wilcoxon.csv", _csv_text(h, rows))
     tw = ("### Paired Wilcoxon signed-rank tests on |error|\n\n"
           + _md_table(h, [r[:5] + [_fmt(r[5]), _fmt(r[6]), _fmt_p(r[7])] for r in rows]))
-    _atomic_text(out / "wilcoxon.md", tw)
+    write_text_atomic(out / "wilcoxon.md", tw)
     md.append(tw)
     for test, fig in (("model", "fig3_model_errors.png"),
                       ("controller", "fig4_controller_errors.png"),
@@ -342,12 +317,12 @@ def write_report(study: StudyResult, out_dir) -> dict:
         paths[fig] = out / fig
     if sweep_figure(study, out / "fig2_threshold_sweep.png"):
         paths["fig2"] = out / "fig2_threshold_sweep.png"
-    _atomic_text(out / "identified.json", json.dumps(identified(study), indent=1))
+    write_text_atomic(out / "identified.json", json.dumps(identified(study), indent=1))
     paths["identified"] = out / "identified.json"
     tm = study.timings
     md.append(f"Run time: {tm.get('total', float('nan')):.1f} s "
               f"(threshold sweep {tm.get('sweep', float('nan')):.1f} s, fit + evaluation "
               f"{tm.get('fit_evaluate', float('nan')):.1f} s).\n")
-    _atomic_text(out / "report.md", "\n".join(md))
+    write_text_atomic(out / "report.md", "\n".join(md))
     paths["report"] = out / "report.md"
     return paths

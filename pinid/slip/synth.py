@@ -28,13 +28,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 from scipy.linalg import solve_discrete_are
 
+from ..io.atomic import atomic_target
 from .errors import NoGaitError, SlipInputError
 from .gait import PeriodicGait, fixed_point, jacobians
 from .model import energy, step
@@ -377,16 +377,8 @@ class SynthData:
 
 
 def _atomic_savez(path: Path, arrays: dict):
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp.npz", dir=path.parent)
-    os.close(fd)
-    try:
-        np.savez_compressed(tmp, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_target(path, suffix=".npz") as temporary:
+        np.savez_compressed(temporary, **arrays)
 
 
 def synthesize(cfg: SynthConfig | None = None, *, progress: bool = False,

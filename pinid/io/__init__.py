@@ -1,0 +1,1 @@
+"""File input and output: atomic writes, and readers/writers of other data formats."""
