@@ -15,8 +15,7 @@ import argparse
 from pathlib import Path
 
 import pinid
-from pinid.cli import print_identification
-from pinid.identification import identify
+from pinid.identification import format_identification, identify
 from pinid.model import GaitModel
 from pinid.synthetic import make_synthetic_trial
 
@@ -37,7 +36,7 @@ def main() -> None:
                                 duration_s=args.duration, progress=True)
     result = identify(made.trial, backend="ipopt", starts=args.starts, seed=1,
                       workers=args.workers, model=model, progress=True)
-    print_identification(result)
+    print(format_identification(result))
     print(f"result: {result.save(args.out)}")
 
 

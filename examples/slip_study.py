@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from pinid.slip.cli import run_demo
+from pinid.slip import run_demo
 
 
 def main() -> None:

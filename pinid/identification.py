@@ -463,6 +463,29 @@ class IdentificationResult:
         return write_text_atomic(path, json.dumps(self.to_dict(), indent=1))
 
 
+def format_identification(result: IdentificationResult) -> str:
+    """The recovered gains ± their standard error from the noise alone, beside the truth
+    (when the trial has one), one line per gain; or which starts failed and how."""
+    best = result.best
+    if best is None:
+        return "no start converged: " + ", ".join(f"seed {s.seed}: {s.status}"
+                                                  for s in result.starts)
+    truth = (result.truth or {}).get("gains") or {}
+    lines = [f"best start: seed {best.seed}, R² {best.r2:.4f}, RMS {best.rms_deg:.2f}°, "
+             f"{best.iterations} iterations, {best.wall_time_s:.0f} s "
+             f"({len(result.similar_best)} similar best of {len(result.starts)})"]
+    for name in GAIN_NAMES:
+        line = f"  {name:8s} {best.gains[name]:10.4g}"
+        standard_error = best.gain_standard_errors.get(name)
+        line += (f" ± {standard_error:<8.2g}" if standard_error is not None
+                 else " ± on bound" if name in best.gain_standard_errors else "")
+        if name in truth:
+            error = 100 * (best.gains[name] - truth[name]) / abs(truth[name])
+            line += f"   truth {truth[name]:10.4g}   error {error:+6.2f} %"
+        lines.append(line)
+    return "\n".join(lines)
+
+
 def resolve_swing_path(choice: SwingPath | str, trial: Trial, model: GaitModel) -> SwingPath:
     """The swing path for ``choice`` (a path, ``"fit"``, ``"stored"`` or ``"auto"``)."""
     if isinstance(choice, SwingPath):

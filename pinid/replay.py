@@ -31,7 +31,6 @@ also understands a URL fragment ``#t=SECONDS``: open ``replay.html#t=2.5`` to st
 
 from __future__ import annotations
 
-import argparse
 import atexit
 import json
 import math
@@ -820,54 +819,3 @@ def _start_viewer(source: ReplaySource, speed, fps, open_browser, print_fn) -> L
         viewer.close()
         raise
     return viewer
-
-
-# --------------------------------------------------------------------------------------------
-# Command line
-# --------------------------------------------------------------------------------------------
-
-
-def _cmd_replay(args: argparse.Namespace) -> int:
-    path = Path(args.source)
-    html = args.html
-    if html is None and not args.serve:
-        html = path.with_suffix(".replay.html")
-    if html is not None:
-        html_text, info = replay_html_text(path, speed=args.speed)
-        out = write_text_atomic(html, html_text)
-        arrows = f"GRF arrows from {info.grf}" if info.grf else "no GRF stored: arrows omitted"
-        print(f"{out} ({out.stat().st_size / 1e6:.2f} MB, {info.duration_s:.2f} s, "
-              f"{info.frames} frames, {arrows})")
-    if args.serve:
-        serve(path, speed=args.speed)
-    return 0
-
-
-def add_replay_parser(subparsers) -> argparse.ArgumentParser:
-    """Register ``replay RESULT_OR_TRIAL [--html out.html] [--serve] [--speed 1.0]``."""
-    parser = subparsers.add_parser(
-        "replay", help="replay a trial or identification result in the browser (meshcat)",
-        description="Replay a trial (measured motion) or an identification result (identified "
-                    "motion, measured motion as a translucent ghost). Without --html or "
-                    "--serve, writes RESULT_OR_TRIAL with the suffix .replay.html.")
-    parser.add_argument("source", metavar="RESULT_OR_TRIAL",
-                        help="a pinid trial or identification-result JSON file")
-    parser.add_argument("--html", metavar="OUT.html", type=Path,
-                        help="write one self-contained HTML file (plays offline)")
-    parser.add_argument("--serve", action="store_true",
-                        help="start the live viewer on 127.0.0.1 and print its URL; Ctrl-C stops")
-    parser.add_argument("--speed", type=float, default=1.0,
-                        help="playback speed, 1 = real time (default 1.0)")
-    parser.set_defaults(func=_cmd_replay)
-    return parser
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m pinid.replay``: the ``replay`` sub-command on its own."""
-    from .cli import main as pinid_main
-
-    return pinid_main(["replay", *(sys.argv[1:] if argv is None else argv)])
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -71,12 +71,11 @@ def test_bad_arguments(tmp_path):
 
 
 def test_printed_gains_carry_their_standard_errors(capsys):
-    from pinid.cli import print_identification
+    from pinid.identification import format_identification
 
     result = IdentificationResult("ipopt", "t", [_start(1, "converged", 0.5)],
                                   {"gains": Gains().to_dict()}, default_swing_path(),
                                   np.zeros(3))
-    print_identification(result)
-    lines = {line.split()[0]: line for line in capsys.readouterr().out.splitlines()[1:]}
+    lines = {line.split()[0]: line for line in format_identification(result).splitlines()[1:]}
     assert "± 0.01" in lines["P1"] and "error  +0.00 %" in lines["P1"]
     assert "± on bound" in lines["Kd_knee"]

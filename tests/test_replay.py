@@ -28,7 +28,6 @@ from pinid.replay import (
     Motion,
     build_scene,
     load_replay_source,
-    main,
     model_grf,
     replay_html,
     replay_html_text,
@@ -36,6 +35,13 @@ from pinid.replay import (
     stripe_offset_keys,
 )
 from pinid.trial import GaitEvents, Trial, save_trial
+
+
+def main(argv: list[str]) -> int:
+    """``pinid replay ARGS``."""
+    from pinid.cli import main as pinid_main
+
+    return pinid_main(["replay", *argv])
 
 REPO = Path(__file__).resolve().parent.parent
 CHROMIUM = shutil.which("chromium") or (
@@ -273,8 +279,8 @@ def test_live_viewer_serves_on_localhost_and_exits_cleanly(files):
 def test_live_viewer_cli_stops_cleanly(files, stop):
     """Ctrl-C (SIGINT to the whole process group, as a terminal does) or SIGTERM."""
     psutil = pytest.importorskip("psutil")
-    command = [sys.executable, "-u", "-m", "pinid.replay", str(files["folder"] / "trial.json"),
-               "--serve"]
+    command = [sys.executable, "-u", "-m", "pinid.cli", "replay",
+               str(files["folder"] / "trial.json"), "--serve"]
     env = {"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin", "PYTHONWARNINGS": "ignore"}
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                env=env, text=True, start_new_session=True)

@@ -3,7 +3,9 @@
 import argparse
 import json
 
-from pinid.slip.cli import add_slip_parser, main, run_demo
+from pinid.cli import main
+from pinid.cli.slip import add_parser as add_slip_parser
+from pinid.slip import run_demo
 
 
 def test_add_slip_parser_registers_commands():

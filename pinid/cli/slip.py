@@ -1,20 +1,14 @@
-"""Command line of the SLIP pipeline: ``slip synth`` and ``slip identify``.
-
-``add_slip_parser(subparsers)`` registers the ``slip`` command on an argparse sub-parser set
-(used by the ``pinid`` console command); ``python -m pinid.slip.cli slip ...`` runs standalone.
-``run_demo(out_dir)`` runs a small study in a few seconds and returns a summary dict.
-"""
+"""``pinid slip synth`` and ``pinid slip identify``: the SLIP step-to-step pipeline."""
 
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
 
 def _cmd_synth(ns) -> int:
-    from .synth import SynthConfig, synthesize
+    from ..slip.synth import SynthConfig, synthesize
 
     cfg = SynthConfig(subjects=ns.subjects, steps=ns.steps, seed=ns.seed)
     t = time.perf_counter()
@@ -27,9 +21,9 @@ def _cmd_synth(ns) -> int:
 
 
 def _cmd_identify(ns) -> int:
-    from .pipeline import run_study
-    from .report import write_report
-    from .synth import SynthData
+    from ..slip.pipeline import run_study
+    from ..slip.report import write_report
+    from ..slip.synth import SynthData
 
     data = SynthData.load(ns.data)
     t = time.perf_counter()
@@ -57,9 +51,9 @@ def _summary_text(study, seconds, report_path) -> str:
     return "\n".join(lines)
 
 
-def add_slip_parser(subparsers) -> argparse.ArgumentParser:
+def add_parser(subcommands) -> argparse.ArgumentParser:
     """Register ``slip`` (with ``synth`` and ``identify``) on ``subparsers``."""
-    p = subparsers.add_parser("slip", help="SLIP step-to-step controller identification",
+    p = subcommands.add_parser("slip", help="SLIP step-to-step controller identification",
                               description="SLIP step-to-step identification (linear, optimised, "
                               "SINDY) on synthetic walkers with a known controller.")
     sub = p.add_subparsers(dest="slip_command", metavar="{synth,identify}")
@@ -80,37 +74,3 @@ def add_slip_parser(subparsers) -> argparse.ArgumentParser:
     i.add_argument("-q", "--quiet", action="store_true")
     i.set_defaults(func=_cmd_identify)
     return p
-
-
-def run_demo(out_dir: Path) -> dict:
-    """A small study (3 subjects × 120 steps): synthesise, identify, report into ``out_dir``."""
-    from .pipeline import run_study
-    from .report import write_report
-    from .synth import SynthConfig, synthesize
-
-    out_dir = Path(out_dir)
-    t = time.perf_counter()
-    data = synthesize(SynthConfig(subjects=3, steps=120, seed=7))
-    data.save(out_dir / "slip_demo.npz")
-    study = run_study(data, n_bootstrap=200)
-    paths = write_report(study, out_dir / "slip_report")
-    return {
-        "subjects": data.n_subjects,
-        "steps": int(data.z_minus.shape[0]),
-        "K_rel_error": {m: [k[m] for k in study.k_errors] for m in ("linear", "optimized",
-                                                                   "sindy")},
-        "falls": study.stats["falls"],
-        "report": str(paths["report"]),
-        "seconds": round(time.perf_counter() - t, 2),
-    }
-
-
-def main(argv=None) -> int:
-    """``python -m pinid.slip.cli slip …``: the same as ``pinid slip …``."""
-    from ..cli import main as pinid_main
-
-    return pinid_main(sys.argv[1:] if argv is None else argv)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

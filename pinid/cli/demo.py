@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
+import argparse
 import time
 from pathlib import Path
 
-from .anthropometry import Participant
-from .controller import Gains
-from .conventions import GRAVITY_MPS2
-from .urdf import write_urdf
+from ..anthropometry import Participant
+from ..conventions import GRAVITY_MPS2
+from ..urdf import write_urdf
 
 DEMO_SPEED_MPS = 1.2
 DEMO_DURATION_S = 6.0
@@ -32,14 +32,14 @@ def run_demo(out_dir: Path) -> dict:
     """Run the demo into ``out_dir`` and print what it does; returns the written paths."""
     from backends import get_backend
 
-    from .cli import print_identification
-    from .identification import identify
-    from .model import GaitModel
-    from .periodic import periodic_gait
-    from .replay import run_demo_replay
-    from .slip.cli import run_demo as run_slip_demo
-    from .synthetic import TRUE_GAINS, make_synthetic_trial
-    from .trial import save_trial
+    from ..controller import Gains
+    from ..identification import format_identification, identify
+    from ..model import GaitModel
+    from ..periodic import periodic_gait
+    from ..replay import run_demo_replay
+    from ..slip.demo import run_demo as run_slip_demo
+    from ..synthetic import TRUE_GAINS, make_synthetic_trial
+    from ..trial import save_trial
 
     start = time.perf_counter()
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -74,7 +74,7 @@ def run_demo(out_dir: Path) -> dict:
                       initial_gains=starts, progress=True, workers=2)
     result.trial_file = str(trial_path.resolve())
     result_path = result.save(out_dir / "result.json")
-    print_identification(result)
+    print(format_identification(result))
     print(f"   result: {result_path}")
 
     print("\n4. Replay")
@@ -90,3 +90,17 @@ def run_demo(out_dir: Path) -> dict:
     print(f"\nDemo finished in {time.perf_counter() - start:.0f} s; files in {out_dir}")
     return {"urdf": str(urdf_path), "trial": str(trial_path), "result": str(result_path),
             "replay": str(html)}
+
+
+def run(args: argparse.Namespace) -> int:
+    run_demo(Path(args.out_dir))
+    return 0
+
+
+def add_parser(subcommands) -> argparse.ArgumentParser:
+    parser = subcommands.add_parser("demo",
+                                    help="run the whole pipeline on a synthetic participant")
+    parser.add_argument("--out-dir", default="pinid-demo", metavar="DIR",
+                        help="folder for the demo's files (default ./pinid-demo)")
+    parser.set_defaults(func=run)
+    return parser
