@@ -18,7 +18,6 @@ import numpy as np
 import pytest
 import umsgpack
 
-import pinid.replay
 from pinid.anthropometry import table1_participant
 from pinid.errors import InputError, PinidError
 from pinid.replay import (
@@ -28,6 +27,7 @@ from pinid.replay import (
     Motion,
     build_scene,
     load_replay_source,
+    meshcat_visualizer,
     model_grf,
     replay_html,
     replay_html_text,
@@ -356,16 +356,37 @@ def test_chromium_belt_moves_at_belt_speed(files, tmp_path):
     assert np.max(error) < 2e-3, np.column_stack([offsets, expected])
 
 
-def test_result_without_grf_gets_contact_model_forces(tmp_path):
-    from pinid.urdf import urdf_string
+def test_result_without_grf_gets_contact_model_forces():
+    from pinid.model import GaitModel
 
     participant = table1_participant("F1")
     q = np.zeros((3, 9))
     q[:, 1] = participant.leg_length_m - 0.004  # feet flat, 4 mm into the belt
-    forces = model_grf(urdf_string(participant), Motion(np.array([0.0, 0.02, 0.04]), q),
-                       np.zeros(3))
+    forces = model_grf(GaitModel.from_participant(participant),
+                       Motion(np.array([0.0, 0.02, 0.04]), q), np.zeros(3))
     assert np.all(forces[:, 1::2] > 300) and np.all(forces[:, 1::2] < 600)  # K_p · d ≈ 400 N
     assert np.allclose(forces[:, 0::2], 0.0, atol=1e-6)
+
+
+def test_model_grf_is_the_models_contact_force_at_backward_euler_velocities():
+    """Column layout GRF_COLUMNS and v_k = (q_k − q_{k−1}) / Δt, as the collocation has it."""
+    from pinid.model import GaitModel
+
+    trial = synthetic_trial(duration_s=0.3)
+    q = trial.q.copy()
+    q[:, 1] -= 0.03  # the stance foot into the belt, so that every term of the force counts
+    model = GaitModel.from_participant(trial.participant)
+    belt = np.linspace(1.0, 1.4, len(q))
+    forces = model_grf(model, Motion(trial.time_s, q), belt)
+    k = 7
+    v = (q[k] - q[k - 1]) / (trial.time_s[k] - trial.time_s[k - 1])
+    expected = np.array(model.contact_forces(q[k], v, belt[k])).ravel(order="F")
+    assert np.max(np.abs(expected)) > 100
+    np.testing.assert_allclose(forces[k], expected, rtol=1e-12, atol=1e-9)
+    v0 = (q[1] - q[0]) / (trial.time_s[1] - trial.time_s[0])
+    np.testing.assert_allclose(
+        forces[0], np.array(model.contact_forces(q[0], v0, belt[0])).ravel(order="F"),
+        rtol=1e-12, atol=1e-9)
 
 
 def test_in_process_html_matches_meshcat_server(files):
@@ -382,13 +403,13 @@ def test_in_process_html_matches_meshcat_server(files):
     local = InProcessWindow()
     with LiveViewer() as live:
         tee = Tee(local, live.visualizer.window)
-        build_scene(pinid.replay.meshcat.Visualizer(window=tee), source)
+        build_scene(meshcat_visualizer(window=tee), source)
         assert local.get_scene() == live.visualizer.static_html()
 
 
 def test_speed_scales_the_animation_clock(files):
     window = InProcessWindow()
-    vis = pinid.replay.meshcat.Visualizer(window=window)
+    vis = meshcat_visualizer(window=window)
     build_scene(vis, load_replay_source(files["trial"]), speed=2.0)
     command = umsgpack.unpackb(window._bridge.tree.animation)
     fps = {a["clip"]["fps"] for a in command["animations"]}
@@ -412,3 +433,44 @@ def test_replay_parser_wires_into_the_pinid_cli(tmp_path, capsys):
     args = parser.parse_args(["replay", str(bad)])
     with pytest.raises(InputError, match="neither a pinid trial nor"):
         args.func(args)  # cli.main turns this PinidError into one line and exit code 2
+
+
+def test_replays_trial_and_result_objects_like_their_files(files):
+    """A ``Trial`` and an ``IdentificationResult`` replay as the files they would be saved to."""
+    from pinid.identification import IdentificationResult, StartResult
+
+    trial = files["trial"]
+    from_object = load_replay_source(trial)
+    from_file = load_replay_source(files["folder"] / "trial.json")
+    np.testing.assert_array_equal(from_object.motion.q, from_file.motion.q)
+    assert from_object.kind == "trial" and from_object.model.urdf_xml == from_file.urdf
+
+    stored = json.loads((files["folder"] / "result.json").read_text())
+    time_s = np.array(stored["best"]["trajectory"]["time_s"])
+    q = np.array(stored["best"]["trajectory"]["q"])
+    grf = model_grf(from_object.model, Motion(time_s, q), np.full(len(time_s), 1.2))
+    start = StartResult(seed=0, status="converged", objective=1.0, gains={}, initial_gains={},
+                        rms_deg=1.0, r2=0.9, iterations=1, wall_time_s=1.0, message="",
+                        q=q, grf=grf)
+    result = IdentificationResult(backend="ipopt", trial_name="synthetic", starts=[start],
+                                  truth={}, swing_path=None, time_s=time_s,
+                                  participant=trial.participant)
+    with pytest.raises(InputError, match="trial_file"):
+        load_replay_source(result)  # no trial_file and no trial: nothing to draw the ghost from
+    source = load_replay_source(result, trial=trial)
+    assert source.kind == "result" and source.grf.origin == "result best.grf"
+    np.testing.assert_array_equal(source.ghost.q, trial.q)
+    np.testing.assert_array_equal(source.motion.q, q)
+    # The same result as a file without stored forces: the contact model gives the same ones.
+    from_dict = load_replay_source(stored, base_dir=files["folder"])
+    np.testing.assert_allclose(from_dict.grf.forces, grf, rtol=1e-12, atol=1e-9)
+    html, info = replay_html_text(result, trial=trial)
+    assert info.ghost and info.grf == "result best.grf" and "MeshCat.Viewer" in html
+
+
+def test_import_pinid_replay_does_not_load_meshcat():
+    code = ("import sys, pinid.replay; "
+            "print(sorted(m for m in ('meshcat', 'zmq', 'tornado') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={**os.environ, "PYTHONPATH": str(REPO)}, check=True).stdout
+    assert out.strip() == "[]", out
