@@ -1,0 +1,62 @@
+"""pinid's top-level API: lazy names (PEP 562), and what ``import pinid`` loads."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import pinid
+
+REPO = Path(__file__).resolve().parent.parent
+HEAVY_MODULES = ("meshcat", "matplotlib", "casadi", "pinocchio", "pinid._bridge", "pinid.bridge",
+                 "pinid.model", "pinid.identification", "pinid.replay", "backends", "dask",
+                 "scipy", "tqdm")
+"""Modules ``import pinid`` must not load: they are what makes the later stages slow."""
+
+
+def _python(code: str) -> str:
+    """Run ``code`` in a fresh interpreter on this repository; its stdout."""
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env=env, timeout=120)
+    assert done.returncode == 0, done.stderr
+    return done.stdout
+
+
+def test_import_pinid_loads_no_heavy_module():
+    out = _python("import json, sys, pinid; "
+                  f"print(json.dumps([m for m in {HEAVY_MODULES!r} if m in sys.modules]))")
+    assert json.loads(out) == []
+
+
+def test_lazy_names_work_in_a_fresh_interpreter():
+    """``pinid.GaitModel.from_participant`` loads the bridge on first use, and only then."""
+    out = _python(
+        "import json, sys, pinid\n"
+        "before = 'pinid._bridge' in sys.modules\n"
+        "model = pinid.GaitModel.from_participant(pinid.table1_participant('F1'))\n"
+        "print(json.dumps([before, 'pinid._bridge' in sys.modules, model.leg_length_m,\n"
+        "                  'meshcat' in sys.modules]))")
+    before, after, leg_length_m, meshcat = json.loads(out)
+    assert (before, after, meshcat) == (False, True, False)
+    assert leg_length_m == pytest.approx(pinid.table1_participant("F1").leg_length_m, rel=1e-9)
+
+
+def test_every_public_name_resolves_to_its_module():
+    from pinid import identification, model, replay, trial
+
+    assert pinid.GaitModel is model.GaitModel
+    assert pinid.Trial is trial.Trial and pinid.load_trial is trial.load_trial
+    assert pinid.identify is identification.identify
+    assert pinid.IdentificationResult is identification.IdentificationResult
+    assert pinid.replay is replay and pinid.replay_html is replay.replay_html
+    for name in pinid.__all__:
+        assert getattr(pinid, name) is not None, name
+    assert set(pinid.__all__) <= set(dir(pinid))
+    with pytest.raises(AttributeError, match="no attribute 'Identify'"):
+        pinid.Identify  # noqa: B018
