@@ -1,4 +1,4 @@
-"""meshcat 0.3.2's ZeroMQ/web server, bound to 127.0.0.1 only (run by :mod:`pinid.replay`).
+"""meshcat 0.3.2's ZeroMQ/web server, bound to 127.0.0.1 only (run by :mod:`pinid.replay.live`).
 
 meshcat's own server binds ZeroMQ to 127.0.0.1 but lets tornado listen on every interface for
 HTTP/WebSocket. This wrapper passes ``address="127.0.0.1"`` to the web listener and otherwise
