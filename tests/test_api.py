@@ -60,3 +60,14 @@ def test_every_public_name_resolves_to_its_module():
     assert set(pinid.__all__) <= set(dir(pinid))
     with pytest.raises(AttributeError, match="no attribute 'Identify'"):
         pinid.Identify  # noqa: B018
+
+
+def test_pinid_urdf_loads_neither_meshcat_nor_the_bridge(tmp_path):
+    out = _python(
+        "import json, sys\n"
+        "from pinid.cli import main\n"
+        f"assert main(['urdf', '--participant', 'F1', '-o', {str(tmp_path / 'f1.urdf')!r}]) == 0\n"
+        "print(json.dumps([m for m in ('meshcat', 'matplotlib', 'pinocchio', 'pinid._bridge',\n"
+        "                              'pinid.replay') if m in sys.modules]))")
+    assert json.loads(out.splitlines()[-1]) == []
+    assert (tmp_path / "f1.urdf").read_text().lstrip().startswith("<")
