@@ -22,14 +22,14 @@ from .collocation import Variables, backward_euler_defects
 from .controller import GAIN_BOUNDS, GAIN_NAMES, Gains, SwingController
 from .conventions import GRAVITY_MPS2
 from .errors import InputError
+from .limits import EFFORT_LIMIT_NM, VELOCITY_LIMIT_RADPS, joint_bounds
 from .model import NQ, NU, GaitModel
-from .periodic import joint_bounds
 from .phases import PhaseSchedule
 from .swing_path import SwingPath
 
 TORQUE_SCALE_NM = 100.0
 GAIN_SCALES = np.array([1.0, 1.0, 1000.0, 100.0, 1000.0, 100.0])
-OPEN_LOOP_TORQUE_BOUND_NM = 1500.0
+OPEN_LOOP_TORQUE_BOUND_NM = EFFORT_LIMIT_NM
 TORQUE_KNOT_INTERVAL = 5
 """Default knot spacing (nodes) of piecewise-linear open-loop torques: 0.1 s at 50 Hz, for the
 synthetic walker's muscle torques and for identification (so synthetic truths lie in the
@@ -71,9 +71,9 @@ def knot_basis(nodes: int, interval: int) -> np.ndarray:
 
 def _reference_function(controller: SwingController, side: str) -> ca.Function:
     q, v, q_start = (ca.SX.sym(n, NQ) for n in ("q", "v", "q_start"))
-    tau, left, p1, p2 = (ca.SX.sym(n) for n in ("tau", "time_left", "P1", "P2"))
-    hip, knee = controller.reference(q, v, q_start, side, tau, left, p1, p2)
-    return ca.Function(f"swing_reference_{side}", [q, v, q_start, tau, left, p1, p2],
+    phase, left, p1, p2 = (ca.SX.sym(n) for n in ("phase", "time_left", "P1", "P2"))
+    hip, knee = controller.reference(q, v, q_start, side, phase, left, p1, p2)
+    return ca.Function(f"swing_reference_{side}", [q, v, q_start, phase, left, p1, p2],
                        [ca.vertcat(hip, knee)])
 
 
@@ -135,14 +135,14 @@ def build_closed_loop_problem(
     lengths = model.segment_lengths_m
     controller = SwingController(lengths["thigh"], lengths["shank"], model.leg_length_m,
                                  swing_path)
-    q_low, q_high = joint_bounds(model)
+    q_low, q_high = joint_bounds(model.leg_length_m)
     active = schedule.torque_active()
     torque_limit = np.where(active, torque_bound_nm, 0.0)
     tau_guess = np.zeros((NU, nodes)) if tau_guess is None else np.where(active, tau_guess, 0.0)
 
     variables = Variables(nodes, stagewise=stagewise, symbol=ca.MX)
     variables.add("q", NQ, nodes, q_low[:, None], q_high[:, None], q_guess)
-    variables.add("v", NQ, nodes, -20.0, 20.0, v_guess)
+    variables.add("v", NQ, nodes, -VELOCITY_LIMIT_RADPS, VELOCITY_LIMIT_RADPS, v_guess)
     if torque_knot_interval is None:
         variables.add("tau_open", NU, nodes, -torque_limit, torque_limit, tau_guess,
                       TORQUE_SCALE_NM)
@@ -189,7 +189,8 @@ def build_closed_loop_problem(
         start = schedule.start[side]
         progress, left = schedule.progress[side], schedule.time_left_s[side]
         previous = np.maximum(np.arange(nodes) - 1, 0)
-        # Swing duration T of each node's swing, and τ one node earlier (h / T before).
+        # Swing duration T of each node's swing, and the swing phase one node earlier (h / T
+        # before).
         duration = np.zeros(nodes)
         for swing in schedule.swings:
             if swing.side == side:

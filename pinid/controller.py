@@ -16,8 +16,15 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .conventions import COORDINATES, GRAVITY_MPS2
+from .conventions import GRAVITY_MPS2
 from .errors import InputError, check_number
+from .kinematics import (
+    ankle_relative_to_pelvis,
+    coordinate_index,
+    smooth_min,
+    swing_leg_ik,
+    time_derivative,
+)
 from .swing_path import SwingPath
 
 GAIN_NAMES: tuple[str, ...] = ("P1", "P2", "Kp_hip", "Kd_hip", "Kp_knee", "Kd_knee")
@@ -28,7 +35,8 @@ GAIN_BOUNDS: dict[str, tuple[float, float]] = {
     "Kp_hip": (500.0, 5000.0), "Kd_hip": (100.0, 1000.0),
     "Kp_knee": (500.0, 5000.0), "Kd_knee": (100.0, 1000.0),
 }
-"""Bounds of the reference code (DESIGN.md), the identification's defaults."""
+"""Gain bounds of the gait paper's identification code; the defaults of
+:class:`pinid.identification.Formulation`."""
 
 
 @dataclass(frozen=True)
@@ -65,40 +73,6 @@ class Gains:
         return cls(**{n: float(values[n]) for n in GAIN_NAMES})
 
 
-def _index(name: str) -> int:
-    return COORDINATES.index(name)
-
-
-def ankle_relative_to_pelvis(q, side: str, thigh_m: float, shank_m: float):
-    """(x, z) of the ``side`` ankle relative to the hip centre, world axes (m) — Eq. 5 forward.
-
-    Absolute thigh angle from vertical (forward positive) = hip − trunk; shank = thigh − knee.
-    """
-    thigh = q[_index(f"{side}_hip")] - q[_index("trunk")]
-    shank = thigh - q[_index(f"{side}_knee")]
-    return (thigh_m * ca.sin(thigh) + shank_m * ca.sin(shank),
-            -thigh_m * ca.cos(thigh) - shank_m * ca.cos(shank))
-
-
-def _smooth_min(a, b, width: float):
-    return (a + b - ca.sqrt((a - b) ** 2 + width**2)) / 2
-
-
-def swing_leg_ik(x, z, trunk, thigh_m: float, shank_m: float):
-    """Hip and knee angles (rad) that put the ankle at (x, z) relative to the pelvis (Eq. 5).
-
-    Knee-forward solution (knee flexion ≥ 0); reach is smoothly limited just short of full
-    extension so the result stays differentiable.
-    """
-    reach2 = x * x + z * z
-    cos_knee = (reach2 - thigh_m**2 - shank_m**2) / (2 * thigh_m * shank_m)
-    cos_knee = _smooth_min(cos_knee, 1.0 - 1e-3, 1e-4)
-    cos_knee = -_smooth_min(-cos_knee, 1.0 - 1e-3, 1e-4)
-    knee = ca.acos(cos_knee)
-    thigh = ca.atan2(x, -z) + ca.atan2(shank_m * ca.sin(knee), thigh_m + shank_m * ca.cos(knee))
-    return thigh + trunk, knee
-
-
 def foot_placement(P1, P2, pelvis_x_rel_m, pelvis_xdot_rel_mps, leg_length_m: float,
                    time_left_s):
     """Desired foot placement (m, relative to the stance foot) at the end of swing (Eq. 3).
@@ -114,8 +88,9 @@ def foot_placement(P1, P2, pelvis_x_rel_m, pelvis_xdot_rel_mps, leg_length_m: fl
 def pelvis_at_touchdown(pelvis_x_rel_m, pelvis_xdot_rel_mps, leg_length_m: float, time_left_s):
     """Pelvis position relative to the stance foot after Δt (m), linear inverted pendulum."""
     omega0 = math.sqrt(GRAVITY_MPS2 / leg_length_m)
-    phase = omega0 * time_left_s
-    return pelvis_x_rel_m * ca.cosh(phase) + pelvis_xdot_rel_mps / omega0 * ca.sinh(phase)
+    scaled_time = omega0 * time_left_s
+    return (pelvis_x_rel_m * ca.cosh(scaled_time)
+            + pelvis_xdot_rel_mps / omega0 * ca.sinh(scaled_time))
 
 
 @dataclass(frozen=True)
@@ -127,15 +102,16 @@ class SwingController:
     leg_length_m: float
     path: SwingPath
 
-    def reference(self, q, v, q_start, swing_side: str, tau, time_left_s, P1, P2):
-        """Reference (hip, knee) angles (rad) of the swing leg at normalised swing time τ.
+    def reference(self, q, v, q_start, swing_side: str, phase, time_left_s, P1, P2):
+        """Reference (hip, knee) angles (rad) of the swing leg at normalised swing time
+        ``phase`` = (t − t_toe_off) / T ∈ [0, 1].
 
         ``q_start`` is the configuration at the swing's toe-off node; the stance leg is the
         other one. Works on CasADi symbols (q, v, q_start, gains) and numbers alike.
         """
         stance_side = "l" if swing_side == "r" else "r"
         stance_x, stance_z = ankle_relative_to_pelvis(q, stance_side, self.thigh_m, self.shank_m)
-        stance_xdot = _time_derivative(
+        stance_xdot = time_derivative(
             lambda qq: ankle_relative_to_pelvis(qq, stance_side, self.thigh_m, self.shank_m)[0],
             q, v)
         # Pelvis relative to the stance foot; its velocity includes the joint motion only,
@@ -149,20 +125,10 @@ class SwingController:
         pelvis_then = pelvis_at_touchdown(pelvis_x, pelvis_xdot, self.leg_length_m, time_left_s)
         target_x = placement - pelvis_then
         reach2 = stance_x**2 + stance_z**2
-        target_z = -ca.sqrt(reach2 - _smooth_min(pelvis_then**2, 0.75 * reach2, 1e-3))
+        target_z = -ca.sqrt(reach2 - smooth_min(pelvis_then**2, 0.75 * reach2, 1e-3))
         start = ankle_relative_to_pelvis(q_start, swing_side, self.thigh_m, self.shank_m)
-        x, z = self.path.evaluate(tau, start, (target_x, target_z), self.leg_length_m)
-        return swing_leg_ik(x, z, q[_index("trunk")], self.thigh_m, self.shank_m)
-
-
-def _time_derivative(function, q, v):
-    """d/dt function(q) = ∂function/∂q · v, for CasADi or numeric q, v."""
-    if isinstance(q, ca.SX | ca.MX):
-        return ca.jtimes(function(q), q, v)
-    q_sym = ca.SX.sym("q", len(COORDINATES))
-    v_sym = ca.SX.sym("v", len(COORDINATES))
-    f = ca.Function("d_dt", [q_sym, v_sym], [ca.jtimes(function(q_sym), q_sym, v_sym)])
-    return f(np.asarray(q, float), np.asarray(v, float))
+        x, z = self.path.evaluate(phase, start, (target_x, target_z), self.leg_length_m)
+        return swing_leg_ik(x, z, q[coordinate_index("trunk")], self.thigh_m, self.shank_m)
 
 
 def pd_torque(Kp, Kd, reference, reference_rate, angle, rate):

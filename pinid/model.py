@@ -20,6 +20,7 @@ from .bridge import ModelFunctions, build_functions
 from .contact import ContactParameters, contact_force
 from .conventions import CONTACT_FRAMES, COORDINATES, LEG_JOINTS
 from .errors import InputError
+from .kinematics import contact_point_kinematics
 
 NQ = len(COORDINATES)
 NU = len(LEG_JOINTS)
@@ -145,9 +146,8 @@ class GaitModel:
     def contact_kinematics(self) -> ca.Function:
         """(q, v) → (position 2 × 4, velocity 2 × 4) of the contact points, rows x, z (m, m/s)."""
         q, v, *_ = self._symbols
-        index = [self.functions.frame_index(f) for f in CONTACT_FRAMES]
-        positions = self.functions.frame_translation(q)[[0, 2], index]
-        velocities = ca.jtimes(positions, q, v)
+        positions, velocities = contact_point_kinematics(self.functions.frame_translation,
+                                                         self.functions.frame_index, q, v)
         return ca.Function("contact_kinematics", [q, v], [positions, velocities], ["q", "v"],
                            ["position", "velocity"])
 

@@ -24,9 +24,10 @@ from backends import NLP, get_backend
 from .collocation import Variables, backward_euler_defects
 from .conventions import GRAVITY_MPS2
 from .errors import InputError, PinidError, check_number
+from .events import gait_events
+from .limits import EFFORT_LIMIT_NM, VELOCITY_LIMIT_RADPS, joint_bounds
 from .model import NQ, NU, GaitModel
-from .trial import GaitEvents, Trial
-from .urdf import JOINT_LIMITS_RAD
+from .trial import Trial
 
 TORQUE_SCALE_NM = 100.0
 ACCELERATION_WEIGHT = 0.01
@@ -48,18 +49,6 @@ def mirror(x: np.ndarray) -> np.ndarray:
 
 def _mirror_symbolic(x):
     return ca.vertcat(x[0:3], x[6:9], x[3:6])
-
-
-def joint_bounds(model: GaitModel) -> tuple[np.ndarray, np.ndarray]:
-    """Lower/upper bounds (9) of q used by collocation: joint ranges and a pelvis box."""
-    leg = model.leg_length_m
-    lower = [-2.0, 0.5 * leg, *[-0.6, 0.0][:1]]
-    upper = [2.0, 1.1 * leg, 0.6]
-    for _side in ("r", "l"):
-        for joint in ("hip", "knee", "ankle"):
-            lower.append(JOINT_LIMITS_RAD[joint][0])
-            upper.append(JOINT_LIMITS_RAD[joint][1])
-    return np.array(lower), np.array(upper)
 
 
 @dataclass
@@ -148,11 +137,11 @@ def solve_periodic_gait(
         q0, v0, tau0 = guess.q, guess.v * guess.half_cycle_s / (half_cycle_s or
                                                                    guess.half_cycle_s), guess.tau
         duration0 = half_cycle_s or guess.half_cycle_s
-    q_low, q_high = joint_bounds(model)
+    q_low, q_high = joint_bounds(model.leg_length_m)
     variables = Variables(nodes)
     variables.add("q", NQ, nodes, q_low[:, None], q_high[:, None], q0)
-    variables.add("v", NQ, nodes, -20.0, 20.0, v0)
-    variables.add("tau", NU, nodes, -1500.0, 1500.0, tau0, TORQUE_SCALE_NM)
+    variables.add("v", NQ, nodes, -VELOCITY_LIMIT_RADPS, VELOCITY_LIMIT_RADPS, v0)
+    variables.add("tau", NU, nodes, -EFFORT_LIMIT_NM, EFFORT_LIMIT_NM, tau0, TORQUE_SCALE_NM)
     variables.add("duration", 1, 1, *bounds, duration0)
     x, blocks, lbx, ubx, x_start = variables.build()
     q, v, tau, duration = blocks["q"], blocks["v"], blocks["tau"], blocks["duration"]
@@ -244,39 +233,6 @@ def periodic_gait(
                          f"({gait.status}: {gait.info['message']})")
     gait.info["total_wall_time_s"] = time.perf_counter() - start
     return gait
-
-
-def gait_events(time_s: np.ndarray, grf: np.ndarray, weight_n: float,
-                threshold_bw: float = 0.05, minimum_phase_s: float = 0.05
-                ) -> dict[str, GaitEvents]:
-    """Heel strikes and toe-offs (s) from vertical contact forces (8 × n rows of F_x, F_z).
-
-    A leg is in stance while its heel + toe vertical force exceeds ``threshold_bw`` body weights
-    (the smooth contact model has a force tail of a few newtons above the ground); stance or
-    swing spells shorter than ``minimum_phase_s`` are contact chatter and are merged into their
-    neighbours. Crossing times are interpolated linearly between samples.
-    """
-    events = {}
-    for side, (heel, toe) in (("r", (1, 3)), ("l", (5, 7))):
-        load = (grf[heel] + grf[toe]) / weight_n - threshold_bw
-        crossings = []  # (time, is_strike)
-        for k in range(len(load) - 1):
-            if (load[k] <= 0) != (load[k + 1] <= 0):
-                crossing = time_s[k] + (time_s[k + 1] - time_s[k]) * load[k] / (
-                    load[k] - load[k + 1])
-                crossings.append((crossing, bool(load[k + 1] > 0)))
-        merged = True
-        while merged:  # drop the shortest spell below the minimum, one at a time
-            merged = False
-            gaps = [b[0] - a[0] for a, b in zip(crossings, crossings[1:], strict=False)]
-            if gaps and min(gaps) < minimum_phase_s:
-                i = int(np.argmin(gaps))
-                del crossings[i:i + 2]
-                merged = True
-        strikes = [t for t, is_strike in crossings if is_strike]
-        offs = [t for t, is_strike in crossings if not is_strike]
-        events[side] = GaitEvents(np.array(strikes), np.array(offs))
-    return events
 
 
 def periodic_trial(model: GaitModel, gait: PeriodicGait, participant, cycles: int = 5) -> Trial:

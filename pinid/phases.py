@@ -32,7 +32,8 @@ class PhaseSchedule:
     """Per-node swing data of each leg on a uniform grid with step ``h_s``.
 
     For leg ``side``: ``swinging[side]`` (bool, N), ``start[side]`` (node of the swing's
-    toe-off, N), ``progress[side]`` τ = (t − t_off)/T ∈ [0, 1], ``time_left_s[side]`` = t_on − t.
+    toe-off, N), ``progress[side]`` (normalised swing time s = (t − t_off)/T ∈ [0, 1]),
+    ``time_left_s[side]`` = t_on − t.
     Outside closed-loop swings the arrays hold zeros.
     """
 

@@ -1,10 +1,10 @@
 """Swing path generator (gait paper Eq. 4, S2): normalised polynomials of the swing ankle path.
 
 The path is the swing ankle position relative to the pelvis (hip centre), world axes, as a
-function of normalised swing time τ = t / T ∈ [0, 1]:
+function of the normalised swing time s = t / T ∈ [0, 1] (``phase`` in code):
 
-    x(τ) = x_start + (x_end − x_start) · Σ_{n=1..N} A_n τⁿ,            Σ A_n = 1
-    z(τ) = z_start + (z_end − z_start) · τ  +  L_leg · Σ_{n=1..N} B_n τⁿ,  Σ B_n = 0
+    x(s) = x_start + (x_end − x_start) · Σ_{n=1..N} A_n sⁿ,            Σ A_n = 1
+    z(s) = z_start + (z_end − z_start) · s  +  L_leg · Σ_{n=1..N} B_n sⁿ,  Σ B_n = 0
 
 x is Eq. 4 literally. The vertical start–end difference is near zero, so a literal Eq. 4 in z
 cannot lift the foot; pinid's vertical path is the straight line between the end heights plus
@@ -22,6 +22,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from .errors import InputError
+from .kinematics import ankle_relative_to_pelvis
 
 DEFAULT_ORDER = 5
 
@@ -37,17 +38,19 @@ class SwingPath:
     def order(self) -> int:
         return len(self.forward)
 
-    def shape(self, tau):
-        """(Σ A_n τⁿ, Σ B_n τⁿ) at normalised time τ (float, array or CasADi symbol)."""
-        powers = [tau ** (n + 1) for n in range(self.order)]
+    def shape(self, phase):
+        """(Σ A_n sⁿ, Σ B_n sⁿ) at normalised swing time s = ``phase`` (float, array or CasADi
+        symbol)."""
+        powers = [phase ** (n + 1) for n in range(self.order)]
         return (sum(a * p for a, p in zip(self.forward, powers, strict=True)),
                 sum(b * p for b, p in zip(self.lift, powers, strict=True)))
 
-    def evaluate(self, tau, start, end, leg_length_m: float):
-        """Ankle (x, z) relative to the pelvis (m) at τ for start/end points (x, z) (m)."""
-        forward, lift = self.shape(tau)
+    def evaluate(self, phase, start, end, leg_length_m: float):
+        """Ankle (x, z) relative to the pelvis (m) at normalised swing time ``phase`` for
+        start/end points (x, z) (m)."""
+        forward, lift = self.shape(phase)
         x = start[0] + (end[0] - start[0]) * forward
-        z = start[1] + (end[1] - start[1]) * tau + leg_length_m * lift
+        z = start[1] + (end[1] - start[1]) * phase + leg_length_m * lift
         return x, z
 
     def to_dict(self) -> dict:
@@ -60,8 +63,8 @@ class SwingPath:
 
 def default_swing_path() -> SwingPath:
     """Minimum-jerk forward profile, smooth lift of 0.06 leg lengths at mid-swing."""
-    forward = (0.0, 0.0, 10.0, -15.0, 6.0)  # 10τ³ − 15τ⁴ + 6τ⁵
-    lift = tuple(0.06 * 16 * c for c in (0.0, 1.0, -2.0, 1.0, 0.0))  # 16 τ²(1−τ)²
+    forward = (0.0, 0.0, 10.0, -15.0, 6.0)  # 10s³ − 15s⁴ + 6s⁵
+    lift = tuple(0.06 * 16 * c for c in (0.0, 1.0, -2.0, 1.0, 0.0))  # 16 s²(1−s)²
     return SwingPath(forward, lift)
 
 
@@ -74,8 +77,8 @@ class SwingPathFit:
     rms_z_m: float
 
 
-def _design(tau: np.ndarray, order: int) -> np.ndarray:
-    return np.column_stack([tau ** (n + 1) for n in range(order)])
+def _design(phase: np.ndarray, order: int) -> np.ndarray:
+    return np.column_stack([phase ** (n + 1) for n in range(order)])
 
 
 def fit_swing_path(
@@ -98,12 +101,12 @@ def fit_swing_path(
         if len(t) < 3 or not (len(t) == len(x) == len(z)) or not np.all(np.diff(t) > 0):
             raise InputError(f"swings[{i}]", "needs ≥ 3 increasing samples of equal length",
                              "(t, x, z) arrays")
-        tau = (t - t[0]) / (t[-1] - t[0])
+        phase = (t - t[0]) / (t[-1] - t[0])
         w = np.gradient(t) if len(t) > 1 else np.ones_like(t)  # quadrature weights
-        rows_x.append((x[-1] - x[0]) * _design(tau, order))
+        rows_x.append((x[-1] - x[0]) * _design(phase, order))
         targets_x.append(x - x[0])
-        rows_z.append(leg_length_m * _design(tau, order))
-        targets_z.append(z - z[0] - (z[-1] - z[0]) * tau)
+        rows_z.append(leg_length_m * _design(phase, order))
+        targets_z.append(z - z[0] - (z[-1] - z[0]) * phase)
         weights.append(w)
     w = np.concatenate(weights)
 
@@ -135,8 +138,6 @@ def compare_orders(swings, leg_length_m: float, orders=range(1, 7)) -> dict[int,
 def measured_swings(trial, thigh_m: float, shank_m: float):
     """Measured swings ``(t, x, z)`` of a trial: the ankle relative to the pelvis (m) from each
     toe-off to the next heel strike (S2's input)."""
-    from .controller import ankle_relative_to_pelvis  # the controller imports this module
-
     swings = []
     for side in ("r", "l"):
         events = trial.events[side]

@@ -23,8 +23,9 @@ from .closed_loop import TORQUE_KNOT_INTERVAL, build_closed_loop_problem, masked
 from .controller import Gains
 from .conventions import GRAVITY_MPS2
 from .errors import InputError, PinidError, check_number
+from .events import gait_events
 from .model import GaitModel
-from .periodic import PeriodicGait, gait_events, mirror, periodic_gait, periodic_trial
+from .periodic import PeriodicGait, mirror, periodic_gait, periodic_trial
 from .phases import phase_schedule
 from .swing_path import SwingPathFit, fit_swing_path, measured_swings
 from .trial import Trial

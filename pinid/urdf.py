@@ -9,7 +9,6 @@ participant always gives the same bytes.
 
 from __future__ import annotations
 
-import math
 import os
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable
@@ -18,18 +17,14 @@ from pathlib import Path
 from .anthropometry import TABLE1, Participant
 from .conventions import JOINT_AXIS_Y, PELVIS_FRAME, SIDES
 from .io.atomic import write_text_atomic
+from .limits import (
+    EFFORT_LIMIT_NM,
+    JOINT_LIMITS_RAD,
+    PELVIS_X_RANGE_M,
+    PELVIS_Z_RANGE_M,
+    VELOCITY_LIMIT_RADPS,
+)
 
-# Physiological joint ranges (rad) and effort limits (N m, the identification's torque bound).
-JOINT_LIMITS_RAD: dict[str, tuple[float, float]] = {
-    "trunk": (-math.pi / 2, math.pi / 2),
-    "hip": (math.radians(-30.0), math.radians(120.0)),
-    "knee": (math.radians(-10.0), math.radians(140.0)),
-    "ankle": (math.radians(-40.0), math.radians(50.0)),
-}
-EFFORT_LIMIT_NM = 1500.0
-VELOCITY_LIMIT_RADPS = 20.0
-PELVIS_X_RANGE_M = (-1000.0, 1000.0)
-PELVIS_Z_RANGE_M = (0.0, 3.0)
 LEFT_LEG_MOUNT = "left_leg_mount"
 HAT_LINK = "hat"  # head-arms-trunk segment; its joint is "trunk"
 

@@ -2,13 +2,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from pinid.controller import (
-    Gains,
-    SwingController,
-    ankle_relative_to_pelvis,
-    foot_placement,
-    swing_leg_ik,
-)
+from pinid.controller import Gains, SwingController, foot_placement
+from pinid.kinematics import ankle_relative_to_pelvis, swing_leg_ik
 from pinid.swing_path import default_swing_path
 
 
