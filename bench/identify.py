@@ -54,7 +54,7 @@ def main() -> None:
         trial = make_synthetic_trial(model, participant, 1.2, 10.0, seed=1).trial
     path = SwingPath.from_dict(trial.truth["swing_path"])
 
-    result = solve_start(trial, model, get_backend("ipopt"), path, seed=1)
+    result = solve_start(trial, model, path, seed=1, backend="ipopt")
     print(f"10-s identification (whole staged start, builds included), "
           f"{len(trial.time_s)} nodes, IPOPT: {result.status}, "
           f"{result.iterations} iterations, {result.wall_time_s:.1f} s "
@@ -68,7 +68,7 @@ def main() -> None:
                           casadi_options={"record_time": True})
     for nodes in sizes:
         problem, _, _ = identification_problem(resample(trial, nodes), model, path, seed=1,
-                                               stage0_backend=limited)
+                                               backend=limited)
         start = time.perf_counter()
         run = limited.solve(problem.nlp)
         wall = time.perf_counter() - start

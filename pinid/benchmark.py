@@ -6,10 +6,10 @@ closed-loop collocation with the six gains free, on a synthetic trial of the ref
 fixed start: :data:`START_GAINS` (30-50 % off the truth) or :data:`NEAR_START_GAINS`
 (7.5-12.5 % off). Every backend then solves the same NLP from the same x0.
 
-It is the *paper's* formulation (:data:`SETTINGS`: one open-loop torque per node, no contact
-constraints, a torque-rate prior 0.1, no fixed-gain stage) on a trial whose open-loop torques
-are free per node — the problem sqp-osqp was developed on. On pinid's default formulation
-(knotted torques, contact-phase rows) sqp-osqp does not converge yet (measured in issue #6).
+It is the *paper's* formulation (:data:`FORMULATION`: one open-loop torque per node, no
+contact constraints, a torque-rate prior 0.1; :data:`STRATEGY`: no fixed-gain stage) on a trial
+whose open-loop torques are free per node — the problem sqp-osqp was developed on. On pinid's
+default formulation (knotted torques, contact-phase rows) sqp-osqp does not converge.
 
 The 10-s synthetic trial takes about two minutes to make; it is cached as JSON in
 ``$PINID_BENCH_CACHE`` (default ``$TMPDIR/pinid-bench``, i.e. ``/tmp/pinid-bench``). Shorter
@@ -27,7 +27,7 @@ import numpy as np
 
 from .anthropometry import Participant
 from .controller import Gains
-from .identification import IdentificationSettings, identification_problem
+from .identification import Formulation, StartStrategy, identification_problem
 from .model import GaitModel
 from .swing_path import SwingPath
 from .trial import GaitEvents, Trial, load_trial, save_trial
@@ -48,8 +48,9 @@ NEAR_START_GAINS = Gains(P1=0.7875, P2=0.74375, Kp_hip=1350.0, Kd_hip=138.75, Kp
 SQP_OPTIONS = {"hessian": "gn-exact", "qp_eps_max": 1e-5, "qp_eps_min": 1e-8,
                "polish_below": 1e9, "max_wall_time": 900.0}
 
-SETTINGS = IdentificationSettings(torque_knot_interval=None, contact_margin_bw=None,
-                                  torque_rate_weight=0.1, fixed_gain_stage=False)
+FORMULATION = Formulation(torque_knot_interval=None, contact_margin_bw=None,
+                          torque_rate_weight=0.1)
+STRATEGY = StartStrategy(fixed_gain_stage=False)
 TRIAL_KNOT_INTERVAL = None  # the synthetic walker's open-loop torques: free per node
 
 _CACHE: dict = {}
@@ -116,7 +117,8 @@ def identification_benchmark(seconds: float = DURATION_S, progress: bool = False
         path = SwingPath.from_dict(trial.truth["swing_path"])
         problem, _, _ = identification_problem(trial, reference_model(), path, seed=SEED,
                                                initial_gains=start_gains,
-                                               stage0_backend="ipopt", settings=SETTINGS)
+                                               formulation=FORMULATION, strategy=STRATEGY,
+                                               backend="ipopt")
         _CACHE[key] = problem
     return _CACHE[key]
 

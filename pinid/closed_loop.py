@@ -9,7 +9,7 @@ backward difference of the reference between nodes (consistent with backward Eul
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import casadi as ca
@@ -18,10 +18,11 @@ from scipy.sparse import csc_matrix
 
 from backends import NLP
 
-from .collocation import Variables, backward_euler_defects
+from .collocation import LeastSquares, ResidualTerm, Variables, backward_euler_defects
 from .controller import GAIN_BOUNDS, GAIN_NAMES, Gains, SwingController
 from .conventions import GRAVITY_MPS2
 from .errors import InputError
+from .events import CONTACT_THRESHOLD_BW
 from .limits import EFFORT_LIMIT_NM, VELOCITY_LIMIT_RADPS, joint_bounds
 from .model import NQ, NU, GaitModel
 from .phases import PhaseSchedule
@@ -30,10 +31,6 @@ from .swing_path import SwingPath
 TORQUE_SCALE_NM = 100.0
 GAIN_SCALES = np.array([1.0, 1.0, 1000.0, 100.0, 1000.0, 100.0])
 OPEN_LOOP_TORQUE_BOUND_NM = EFFORT_LIMIT_NM
-TORQUE_KNOT_INTERVAL = 5
-"""Default knot spacing (nodes) of piecewise-linear open-loop torques: 0.1 s at 50 Hz, for the
-synthetic walker's muscle torques and for identification (so synthetic truths lie in the
-identified model class; ``1`` gives one free torque per node, the paper's form)."""
 
 
 def masked_torque_rate(tau_open, active: np.ndarray, sample_rate_hz: float):
@@ -87,6 +84,8 @@ class ClosedLoopProblem:
     reference: ca.Function  # x_raw → swing references (4 × N: r hip, r knee, l hip, l knee)
     free_gains: bool
     open_loop_torque: ca.Function  # x_raw → open-loop torques (6 × N, N m)
+    least_squares: LeastSquares | None = None
+    """The objective's named residual terms, when it is a least-squares objective."""
 
     def unpack(self, x_raw) -> dict[str, np.ndarray]:
         values = self.variables.unpack(x_raw)
@@ -98,89 +97,41 @@ class ClosedLoopProblem:
         return values
 
 
-def build_closed_loop_problem(
-    model: GaitModel,
-    time_s: np.ndarray,
-    belt_speed_mps: np.ndarray,
-    schedule: PhaseSchedule,
-    swing_path: SwingPath,
-    objective: Callable[[dict], ca.MX],
-    q_guess: np.ndarray,
-    v_guess: np.ndarray,
-    tau_guess: np.ndarray | None = None,
-    gains: Gains | None = None,
-    gain_guess: Gains | None = None,
-    gain_bounds: dict[str, tuple[float, float]] | None = None,
-    torque_bound_nm: float = OPEN_LOOP_TORQUE_BOUND_NM,
-    stagewise: bool = False,
-    contact_margin_bw: float | None = None,
-    contact_threshold_bw: float = 0.05,
-    torque_knot_interval: int | None = None,
-) -> ClosedLoopProblem:
-    """Build the closed-loop NLP; ``gains=None`` makes the gains unknowns (identification).
-
-    ``objective(blocks)`` receives the physical blocks ``q``, ``v``, ``tau_open`` (6 × N),
-    ``tau`` (total), ``gains`` and returns the scalar objective; if it has a ``residuals``
-    attribute (same argument, r with objective == sumsqr(r)) the NLP carries them. With
-    ``contact_margin_bw`` each leg's vertical load is kept ``margin`` body weights above
-    ``contact_threshold_bw`` at the schedule's contact nodes and as far below it elsewhere, so
-    that events detected from the solution's contact forces reproduce the schedule exactly.
-
-    ``torque_knot_interval`` (nodes): the open-loop torques are piecewise linear between knots
-    every that many nodes (:func:`knot_basis`) instead of free at every node — fewer unknowns
-    and no high-frequency content that could follow measurement noise.
-    """
-    nodes = len(time_s)
-    h = float(time_s[1] - time_s[0])
-    lengths = model.segment_lengths_m
-    controller = SwingController(lengths["thigh"], lengths["shank"], model.leg_length_m,
-                                 swing_path)
-    q_low, q_high = joint_bounds(model.leg_length_m)
-    active = schedule.torque_active()
-    torque_limit = np.where(active, torque_bound_nm, 0.0)
-    tau_guess = np.zeros((NU, nodes)) if tau_guess is None else np.where(active, tau_guess, 0.0)
-
-    variables = Variables(nodes, stagewise=stagewise, symbol=ca.MX)
-    variables.add("q", NQ, nodes, q_low[:, None], q_high[:, None], q_guess)
-    variables.add("v", NQ, nodes, -VELOCITY_LIMIT_RADPS, VELOCITY_LIMIT_RADPS, v_guess)
+def _add_open_loop_torques(variables: Variables, active: np.ndarray, tau_guess: np.ndarray,
+                           torque_bound_nm: float, torque_knot_interval: int | None
+                           ) -> np.ndarray | None:
+    """Add the open-loop torque unknowns: per node, or knot values of piecewise-linear torques
+    (then the knot basis is returned)."""
+    nodes = variables.nodes
     if torque_knot_interval is None:
+        torque_limit = np.where(active, torque_bound_nm, 0.0)
         variables.add("tau_open", NU, nodes, -torque_limit, torque_limit, tau_guess,
                       TORQUE_SCALE_NM)
-    else:
-        if not 1 <= int(torque_knot_interval) <= nodes - 1:
-            raise InputError("torque_knot_interval", f"{torque_knot_interval} is out of range",
-                             f"1 to {nodes - 1} nodes")
-        basis = knot_basis(nodes, int(torque_knot_interval))
-        # A knot is free for a joint where its hat function touches an open-loop node.
-        used = (active.astype(float) @ basis.T) > 0
-        knot_limit = np.where(used, torque_bound_nm, 0.0)
-        knot_guess = np.zeros((NU, len(basis)))
-        for row in range(NU):
-            columns = active[row]
-            if columns.any():
-                design = basis[used[row]][:, columns].T
-                knot_guess[row, used[row]] = np.linalg.lstsq(design, tau_guess[row, columns],
-                                                             rcond=None)[0]
-        variables.add("tau_knots", NU, len(basis), -knot_limit, knot_limit, knot_guess,
-                      TORQUE_SCALE_NM)
-    free = gains is None
-    if free:
-        bounds = {**GAIN_BOUNDS, **(gain_bounds or {})}
-        start = (gain_guess or Gains()).to_array()
-        variables.add("gains", NU, 1, np.array([bounds[n][0] for n in GAIN_NAMES])[:, None],
-                      np.array([bounds[n][1] for n in GAIN_NAMES])[:, None], start[:, None],
-                      GAIN_SCALES[:, None])
-    x, blocks, lbx, ubx, x0 = variables.build()
-    q, v = blocks["q"], blocks["v"]
-    if torque_knot_interval is None:
-        tau_open = blocks["tau_open"]
-    else:
-        interpolate = ca.DM(csc_matrix(basis))
-        tau_open = ca.mtimes(blocks["tau_knots"], interpolate) * ca.DM(active.astype(float))
-        blocks["tau_open"] = tau_open
-    gain_vector = blocks["gains"] if free else ca.DM(gains.to_array())
-    p1, p2, kp_hip, kd_hip, kp_knee, kd_knee = (gain_vector[i] for i in range(6))
+        return None
+    if not 1 <= int(torque_knot_interval) <= nodes - 1:
+        raise InputError("torque_knot_interval", f"{torque_knot_interval} is out of range",
+                         f"1 to {nodes - 1} nodes")
+    basis = knot_basis(nodes, int(torque_knot_interval))
+    # A knot is free for a joint where its hat function touches an open-loop node.
+    used = (active.astype(float) @ basis.T) > 0
+    knot_limit = np.where(used, torque_bound_nm, 0.0)
+    knot_guess = np.zeros((NU, len(basis)))
+    for row in range(NU):
+        columns = active[row]
+        if columns.any():
+            design = basis[used[row]][:, columns].T
+            knot_guess[row, used[row]] = np.linalg.lstsq(design, tau_guess[row, columns],
+                                                         rcond=None)[0]
+    variables.add("tau_knots", NU, len(basis), -knot_limit, knot_limit, knot_guess,
+                  TORQUE_SCALE_NM)
+    return basis
 
+
+def _swing_pd_torques(schedule: PhaseSchedule, controller: SwingController, q, v, gain_vector,
+                      h: float):
+    """(PD torques 6 × N, zero outside the closed-loop swings; swing references 4 × N)."""
+    nodes = schedule.nodes
+    p1, p2, kp_hip, kd_hip, kp_knee, kd_knee = (gain_vector[i] for i in range(6))
     pd_rows, references = [], []
     for side, rows in (("r", (0, 1)), ("l", (3, 4))):
         hip_index, knee_index = 3 + rows[0], 3 + rows[1]
@@ -211,28 +162,106 @@ def build_closed_loop_problem(
     pd = [zero] * NU
     for (hip_row, knee_row), hip_pd, knee_pd in pd_rows:
         pd[hip_row], pd[knee_row] = hip_pd, knee_pd
-    tau = tau_open + ca.vertcat(*pd)
+    return ca.vertcat(*pd), ca.vertcat(*references)
+
+
+def _contact_rows(model: GaitModel, schedule: PhaseSchedule, q, v, belt,
+                  margin_bw: float, threshold_bw: float):
+    """(rows, lower, upper): each leg's vertical load (body weights) at least ``margin_bw``
+    above ``threshold_bw`` at the schedule's contact nodes and as far below it elsewhere."""
+    nodes = schedule.nodes
+    weight = model.mass_kg * GRAVITY_MPS2
+    forces = model.contact_forces.map(nodes, "serial")(q, v, belt)  # 2 × 4N, node-major
+    vertical = ca.reshape(forces[1, :], 4, nodes) / weight
+    g, lbg, ubg = [], [], []
+    for side, (heel, toe) in (("r", (0, 1)), ("l", (2, 3))):
+        load = (vertical[heel, :] + vertical[toe, :]).T
+        on = schedule.contact[side]
+        g.append(load)
+        lbg.append(np.where(on, threshold_bw + margin_bw, -np.inf))
+        ubg.append(np.where(on, np.inf, threshold_bw - margin_bw))
+    return g, lbg, ubg
+
+
+def build_closed_loop_problem(
+    model: GaitModel,
+    time_s: np.ndarray,
+    belt_speed_mps: np.ndarray,
+    schedule: PhaseSchedule,
+    swing_path: SwingPath,
+    objective: Callable[[dict], ca.MX | Sequence[ResidualTerm]],
+    q_guess: np.ndarray,
+    v_guess: np.ndarray,
+    tau_guess: np.ndarray | None = None,
+    gains: Gains | None = None,
+    gain_guess: Gains | None = None,
+    gain_bounds: dict[str, tuple[float, float]] | None = None,
+    torque_bound_nm: float = OPEN_LOOP_TORQUE_BOUND_NM,
+    stagewise: bool = False,
+    contact_margin_bw: float | None = None,
+    contact_threshold_bw: float = CONTACT_THRESHOLD_BW,
+    torque_knot_interval: int | None = None,
+) -> ClosedLoopProblem:
+    """Build the closed-loop NLP; ``gains=None`` makes the gains unknowns (identification).
+
+    ``objective(blocks)`` receives the physical blocks ``q``, ``v``, ``tau_open`` (6 × N),
+    ``tau`` (total), ``gains`` and returns the scalar objective, or a sequence of
+    :class:`~pinid.collocation.ResidualTerm`: then the objective is their weighted sum of
+    squares and the NLP carries the residuals (Gauss–Newton Hessians, standard errors). With
+    ``contact_margin_bw`` each leg's vertical load is kept ``margin`` body weights above
+    ``contact_threshold_bw`` at the schedule's contact nodes and as far below it elsewhere, so
+    that events detected from the solution's contact forces reproduce the schedule exactly.
+
+    ``torque_knot_interval`` (nodes): the open-loop torques are piecewise linear between knots
+    every that many nodes (:func:`knot_basis`) instead of free at every node — fewer unknowns
+    and no high-frequency content that could follow measurement noise.
+    """
+    nodes = len(time_s)
+    h = float(time_s[1] - time_s[0])
+    lengths = model.segment_lengths_m
+    controller = SwingController(lengths["thigh"], lengths["shank"], model.leg_length_m,
+                                 swing_path)
+    q_low, q_high = joint_bounds(model.leg_length_m)
+    active = schedule.torque_active()
+    tau_guess = np.zeros((NU, nodes)) if tau_guess is None else np.where(active, tau_guess, 0.0)
+
+    variables = Variables(nodes, stagewise=stagewise, symbol=ca.MX)
+    variables.add("q", NQ, nodes, q_low[:, None], q_high[:, None], q_guess)
+    variables.add("v", NQ, nodes, -VELOCITY_LIMIT_RADPS, VELOCITY_LIMIT_RADPS, v_guess)
+    basis = _add_open_loop_torques(variables, active, tau_guess, torque_bound_nm,
+                                   torque_knot_interval)
+    free = gains is None
+    if free:
+        bounds = {**GAIN_BOUNDS, **(gain_bounds or {})}
+        start = (gain_guess or Gains()).to_array()
+        variables.add("gains", NU, 1, np.array([bounds[n][0] for n in GAIN_NAMES])[:, None],
+                      np.array([bounds[n][1] for n in GAIN_NAMES])[:, None], start[:, None],
+                      GAIN_SCALES[:, None])
+    x, blocks, lbx, ubx, x0 = variables.build()
+    q, v = blocks["q"], blocks["v"]
+    if basis is None:
+        tau_open = blocks["tau_open"]
+    else:
+        interpolate = ca.DM(csc_matrix(basis))
+        tau_open = ca.mtimes(blocks["tau_knots"], interpolate) * ca.DM(active.astype(float))
+        blocks["tau_open"] = tau_open
+    gain_vector = blocks["gains"] if free else ca.DM(gains.to_array())
+    pd, reference_rows = _swing_pd_torques(schedule, controller, q, v, gain_vector, h)
+    tau = tau_open + pd
     belt = ca.DM(np.asarray(belt_speed_mps, float)).T
     defects = backward_euler_defects(model, q, v, tau, belt, h)
     blocks = {**blocks, "tau": tau, "gains": gain_vector}
-    f = objective(blocks)
+    value = objective(blocks)
+    least_squares = LeastSquares.of(value) if isinstance(value, list | tuple) else None
+    f = least_squares.f if least_squares is not None else value
     g, lbg, ubg = [defects], [np.zeros(defects.shape[0])], [np.zeros(defects.shape[0])]
     if contact_margin_bw is not None:
-        weight = model.mass_kg * GRAVITY_MPS2
-        forces = model.contact_forces.map(nodes, "serial")(q, v, belt)  # 2 × 4N, node-major
-        vertical = ca.reshape(forces[1, :], 4, nodes) / weight
-        for side, (heel, toe) in (("r", (0, 1)), ("l", (2, 3))):
-            load = (vertical[heel, :] + vertical[toe, :]).T
-            on = schedule.contact[side]
-            g.append(load)
-            lbg.append(np.where(on, contact_threshold_bw + contact_margin_bw, -np.inf))
-            ubg.append(np.where(on, np.inf, contact_threshold_bw - contact_margin_bw))
-    g_all = ca.vertcat(*g)
-    residuals = getattr(objective, "residuals", None)
-    nlp = NLP(x=x, f=f, g=g_all, lbx=lbx, ubx=ubx, x0=x0, lbg=np.concatenate(lbg),
+        rows, lower, upper = _contact_rows(model, schedule, q, v, belt, contact_margin_bw,
+                                           contact_threshold_bw)
+        g, lbg, ubg = g + rows, lbg + lower, ubg + upper
+    nlp = NLP(x=x, f=f, g=ca.vertcat(*g), lbx=lbx, ubx=ubx, x0=x0, lbg=np.concatenate(lbg),
               ubg=np.concatenate(ubg), name="closed_loop",
-              residuals=residuals(blocks) if residuals is not None else None)
-    reference_rows = ca.vertcat(*references)
+              residuals=least_squares.residuals if least_squares is not None else None)
     return ClosedLoopProblem(nlp, variables, ca.Function("torque", [x], [tau]),
                              ca.Function("reference", [x], [reference_rows]), free,
-                             ca.Function("open_loop_torque", [x], [tau_open]))
+                             ca.Function("open_loop_torque", [x], [tau_open]), least_squares)

@@ -8,11 +8,17 @@ On a fixed grid t_0 … t_{N−1} with step h, for k = 0 … N−2::
 (the three root rows unactuated). Rows are scaled to order one: kinematic rows are in rad/s
 (divided by h) and dynamic rows are divided by body weight. One node Function is mapped over the
 grid, so the NLP is a small expression graph with sparse Jacobians and exact Hessians.
+
+Least-squares objectives are sets of named, weighted residual terms (:class:`ResidualTerm`);
+:class:`LeastSquares` derives the objective, the Gauss–Newton residuals and the rows of each
+term from them.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -114,3 +120,56 @@ class Variables:
                 indices[i] = cursor + np.arange(rows * cols).reshape((rows, cols), order="F")
                 cursor += rows * cols
         return indices
+
+
+@dataclass(frozen=True)
+class ResidualTerm:
+    """One term ``weight`` · ‖``expression``‖² of a least-squares objective.
+
+    ``expression`` is a CasADi matrix (any shape) of the decision variables; a term of weight 0
+    is left out of the problem.
+    """
+
+    name: str
+    weight: float
+    expression: Any
+
+
+@dataclass(frozen=True)
+class LeastSquares:
+    """f = Σ weight · ‖expression‖² over the terms, and r with f == sumsqr(r)."""
+
+    f: Any
+    residuals: Any
+    terms: tuple[ResidualTerm, ...]
+    rows: dict[str, slice]
+    """Rows of each (non-zero-weight) term in ``residuals``, by name."""
+
+    @classmethod
+    def of(cls, terms: Sequence[ResidualTerm]) -> LeastSquares:
+        names = [term.name for term in terms]
+        if len(set(names)) != len(names):
+            raise ValueError(f"residual term names repeat: {names}")
+        active = tuple(term for term in terms if term.weight)
+        f = sum(term.weight * ca.sumsqr(term.expression) for term in active)
+        parts = [np.sqrt(term.weight) * ca.vec(term.expression) for term in active]
+        rows, start = {}, 0
+        for term, part in zip(active, parts, strict=True):
+            rows[term.name] = slice(start, start + part.numel())
+            start += part.numel()
+        return cls(f, ca.vertcat(*parts), active, rows)
+
+    def term(self, name: str) -> ResidualTerm:
+        for term in self.terms:
+            if term.name == name:
+                return term
+        raise KeyError(f"no residual term {name!r} (terms: {list(self.rows)})")
+
+    def noise(self, std_by_term: dict[str, float]) -> np.ndarray:
+        """Standard deviation of the noise on each residual row when each named term's
+        expression entries carry white noise of ``std_by_term[name]`` (its units); rows of the
+        other terms (priors, not measurements) get 0."""
+        noise = np.zeros(self.residuals.numel())
+        for name, std in std_by_term.items():
+            noise[self.rows[name]] = np.sqrt(self.term(name).weight) * std
+        return noise

@@ -12,15 +12,18 @@ import os
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
-from .bridge import ModelFunctions, build_functions
 from .contact import ContactParameters, contact_force
 from .conventions import CONTACT_FRAMES, COORDINATES, LEG_JOINTS
 from .errors import InputError
 from .kinematics import contact_point_kinematics
+
+if TYPE_CHECKING:
+    from .bridge import ModelFunctions
 
 NQ = len(COORDINATES)
 NU = len(LEG_JOINTS)
@@ -83,6 +86,8 @@ class GaitModel:
     def from_xml(cls, xml: str, contact: ContactParameters | None = None,
                  *, with_contact: bool = True, gravity: bool = True) -> GaitModel:
         """Build all Functions from URDF XML text."""
+        from .bridge import build_functions  # loads Pinocchio and the compiled bridge
+
         functions = build_functions(xml, MODEL_FRAMES)
         if tuple(functions.joint_names[-NQ:]) != COORDINATES:
             raise InputError("urdf", f"the model has joints {functions.joint_names}",

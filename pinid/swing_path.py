@@ -19,7 +19,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize
 
 from .errors import InputError
 from .kinematics import ankle_relative_to_pelvis
@@ -91,6 +90,7 @@ def fit_swing_path(
     Minimises Σ_i ∫ (path_i − polynomial_i)² dt over all swings (trapezoidal quadrature) with
     the end-point constraints, by ``scipy.optimize.minimize`` (SLSQP).
     """
+    from scipy.optimize import minimize  # imported here: it takes a second to load
     if not 1 <= order <= 12:
         raise InputError("order", f"{order} is out of range", "1 to 12")
     if not swings:

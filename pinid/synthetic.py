@@ -1,4 +1,4 @@
-"""Synthetic perturbed-walking trials whose true controller gains are known (DESIGN.md, Data).
+"""Synthetic perturbed-walking trials whose true controller gains are known.
 
 1. a periodic gait at the mean belt speed (:mod:`pinid.periodic`);
 2. the closed loop (:mod:`pinid.closed_loop`) with chosen true gains, driven by a random,
@@ -10,16 +10,15 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-from scipy.signal import butter, sosfiltfilt
 
 from backends import get_backend
 
 from .anthropometry import Participant
-from .closed_loop import TORQUE_KNOT_INTERVAL, build_closed_loop_problem, masked_torque_rate
+from .closed_loop import build_closed_loop_problem, masked_torque_rate
 from .controller import Gains
 from .conventions import GRAVITY_MPS2
 from .errors import InputError, PinidError, check_number
@@ -27,27 +26,88 @@ from .events import gait_events
 from .model import GaitModel
 from .periodic import PeriodicGait, mirror, periodic_gait, periodic_trial
 from .phases import phase_schedule
+from .settings import setting
 from .swing_path import SwingPathFit, fit_swing_path, measured_swings
 from .trial import Trial
 
-NODES_PER_SECOND = 50
-DEFAULT_NOISE_DEG = 0.5
-DEFAULT_BELT_STD_MPS = 0.1
-DEFAULT_BELT_CUTOFF_HZ = 1.0
-MAX_PHASE_PASSES = 3
-CONTACT_MARGIN_BW = 0.01
-TORQUE_RATE_WEIGHT = 1.0
-"""Weight of the open-loop torque-rate penalty ((kN m/s)² per node, against deg² of tracking
-the periodic gait): the synthetic walker's open-loop (muscle) torques are smooth."""
 TRUE_GAINS = Gains(P1=0.7, P2=0.85, Kp_hip=1200.0, Kd_hip=150.0, Kp_knee=800.0, Kd_knee=120.0)
+"""The synthetic trials' default true gains."""
 
 
-def belt_speed_profile(time_s: np.ndarray, mean_mps: float, std_mps: float = DEFAULT_BELT_STD_MPS,
-                       cutoff_hz: float = DEFAULT_BELT_CUTOFF_HZ, seed: int = 0) -> np.ndarray:
+@dataclass(frozen=True)
+class SyntheticSettings:
+    """How a synthetic trial is made; the single source of :func:`make_synthetic_trial`'s
+    defaults (and of ``pinid synth``'s)."""
+
+    belt_speed_mps: float = setting(1.2,
+        "mean belt speed (m/s)")
+    duration_s: float = setting(10.0,
+        "trial duration (s)")
+    gains: Gains = setting(TRUE_GAINS,
+        "true controller gains")
+    noise_deg: float = setting(0.5,
+        "white noise added to the measured joint angles (deg)")
+    belt_std_mps: float = setting(0.1,
+        "standard deviation of the belt-speed perturbation (m/s)")
+    belt_cutoff_hz: float = setting(1.0,
+        "low-pass cutoff of the belt-speed perturbation (Hz)")
+    seed: int = setting(1,
+        "random seed (belt profile, noise)")
+    torque_rate_weight: float = setting(1.0,
+        "weight of the open-loop torque-rate penalty ((kN m/s)² per node, against deg² "
+        "of tracking the periodic gait): the walker's muscle torques are smooth")
+    torque_knot_interval: int | None = setting(5,
+        "open-loop torques piecewise linear with knots this many nodes apart (None: "
+        "free at every node); the identification's default too")
+    contact_margin_bw: float = setting(0.01,
+        "margin (body weights) of the contact-phase constraints, so that the events "
+        "detected from the motion's forces reproduce its phases")
+    nodes_per_second: int = setting(50,
+        "sample rate (Hz)")
+    max_phase_passes: int = setting(3,
+        "solves with the phases detected from the previous one before giving up")
+
+    def __post_init__(self) -> None:
+        # belt_std_mps and torque_rate_weight are checked, not converted, so they enter the
+        # NLP exactly as given
+        for name, low, high, unit in (("belt_speed_mps", 0.5, 2.0, "m/s"),
+                                      ("duration_s", 1.0, 120.0, "s"),
+                                      ("noise_deg", 0.0, 10.0, "deg")):
+            object.__setattr__(self, name, check_number(name, getattr(self, name), low, high,
+                                                        unit))
+        check_number("belt_std_mps", self.belt_std_mps, 0.0, 0.5, "m/s")
+        check_number("belt_cutoff_hz", self.belt_cutoff_hz, 0.1, 10.0, "Hz")
+        check_number("torque_rate_weight", self.torque_rate_weight, 0.0, 1e6, "per (kN m/s)²")
+        if self.seed < 0:
+            raise InputError("seed", f"{self.seed} is negative", "a non-negative integer")
+        if self.torque_knot_interval is not None and not 1 <= self.torque_knot_interval <= 50:
+            raise InputError("torque_knot_interval", f"{self.torque_knot_interval} is out of "
+                             "range", "1 to 50 nodes, or None")
+        check_number("contact_margin_bw", self.contact_margin_bw, 0.0, 0.04, "body weights")
+        if not 10 <= self.nodes_per_second <= 1000:
+            raise InputError("nodes_per_second", f"{self.nodes_per_second} is out of range",
+                             "10 to 1000 Hz")
+        if not 1 <= self.max_phase_passes <= 10:
+            raise InputError("max_phase_passes", f"{self.max_phase_passes} is out of range",
+                             "1 to 10")
+
+    @property
+    def nodes(self) -> int:
+        return int(round(self.duration_s * self.nodes_per_second)) + 1
+
+
+_DEFAULTS = SyntheticSettings()
+
+
+def belt_speed_profile(time_s: np.ndarray, mean_mps: float,
+                       std_mps: float = _DEFAULTS.belt_std_mps,
+                       cutoff_hz: float = _DEFAULTS.belt_cutoff_hz, seed: int = 0) -> np.ndarray:
     """Random belt speed (m/s): white noise low-passed at ``cutoff_hz``, scaled to ``std_mps``.
 
     The first and last half second ramp in and out, so the trial starts and ends at the mean.
     """
+    from scipy.signal import butter, sosfiltfilt  # imported here: it takes a second to load
+
     rng = np.random.default_rng(seed)
     rate = 1.0 / (time_s[1] - time_s[0])
     noise = rng.standard_normal(len(time_s) + 200)
@@ -91,35 +151,104 @@ class SyntheticTrial:
     solve_status: str
     iterations: int
     wall_time_s: float
+    settings: SyntheticSettings = field(default_factory=SyntheticSettings)
+
+
+def _synthetic_objective(schedule, target: ca.DM, settings: SyntheticSettings):
+    """blocks → the synthetic walker's objective: stay close to the periodic gait ``target``
+    (deg, pelvis cm) with small, smooth open-loop torques."""
+    angle_rows = [2, 3, 4, 5, 6, 7, 8]
+    active = schedule.torque_active()
+    nodes = schedule.nodes
+
+    def objective(blocks):
+        q, tau_open = blocks["q"], blocks["tau_open"]
+        angles = ca.sumsqr((q[angle_rows, :] - target[angle_rows, :]) * (180 / np.pi))
+        pelvis = ca.sumsqr((q[0:2, :] - target[0:2, :]) * 100.0)  # cm
+        smooth = settings.torque_rate_weight * ca.sumsqr(
+            masked_torque_rate(tau_open, active, settings.nodes_per_second))
+        return (angles + pelvis + 1e-4 * ca.sumsqr(tau_open) + smooth) / nodes
+
+    return objective
+
+
+def _closed_loop_solver(backend):
+    """The backend of the closed-loop solve, asked for a scaled dynamics violation of 1e-10
+    (rows are scaled by body weight: ≈ 1e-7 N, so the stored motion satisfies the dynamics
+    to well below 1e-6 N m at every node).
+
+    IPOPT solves on the MX graph: expanded to SX (the backend's default) the same NLP takes
+    another floating-point path and can end in a neighbouring solution (a toe leaving the
+    ground a node later); the trials are the reference data of the identification's tests.
+    """
+    if not isinstance(backend, str):
+        return backend
+    options = {"expand": False} if backend == "ipopt" else {}
+    return get_backend(backend, constr_viol_tol=1e-10, **options)
+
+
+def _solve_with_settled_phases(model, time_s, belt, schedule, path, target, guess, settings,
+                               solver, say):
+    """Solve the closed loop until the events detected from its contact forces give back the
+    phases it was solved with: (unpacked solution, forces 8 × N, events, last result,
+    iterations).
+
+    The contact constraints (load above/below the detection threshold by a margin at
+    contact/swing nodes) make the detected events reproduce the phases; the further passes are
+    a safety net.
+    """
+    weight = model.mass_kg * GRAVITY_MPS2
+    iterations = 0
+    for _ in range(settings.max_phase_passes):
+        problem = build_closed_loop_problem(model, time_s, belt, schedule, path,
+                                            _synthetic_objective(schedule, target, settings),
+                                            *guess, gains=settings.gains,
+                                            contact_margin_bw=settings.contact_margin_bw,
+                                            torque_knot_interval=settings.torque_knot_interval)
+        result = solver.solve(problem.nlp)
+        iterations += result.iterations
+        if not result.converged:
+            raise PinidError(f"synthetic trial did not converge ({result.status.value}: "
+                             f"{result.message})")
+        values = problem.unpack(result.x)
+        q, v = values["q"], values["v"]
+        grf = np.column_stack([np.array(model.contact_forces(q[:, k], v[:, k], belt[k])).ravel(
+            order="F") for k in range(len(time_s))])
+        events = gait_events(time_s, grf, weight)
+        detected = phase_schedule(time_s, events)
+        if detected.swings == schedule.swings:
+            return values, grf, events, result, iterations
+        say(f"      phases moved ({len(detected.swings)} swings); re-solving with them")
+        schedule, guess = detected, (q, v, values["tau_open"])
+    raise PinidError("synthetic trial: gait phases did not settle in "
+                     f"{settings.max_phase_passes} passes")
 
 
 def make_synthetic_trial(
     model: GaitModel,
     participant: Participant,
-    belt_speed_mps: float = 1.2,
-    duration_s: float = 10.0,
-    gains: Gains = TRUE_GAINS,
-    noise_deg: float = DEFAULT_NOISE_DEG,
-    belt_std_mps: float = DEFAULT_BELT_STD_MPS,
-    seed: int = 1,
+    belt_speed_mps: float = _DEFAULTS.belt_speed_mps,
+    duration_s: float = _DEFAULTS.duration_s,
+    gains: Gains = _DEFAULTS.gains,
+    noise_deg: float = _DEFAULTS.noise_deg,
+    belt_std_mps: float = _DEFAULTS.belt_std_mps,
+    seed: int = _DEFAULTS.seed,
     backend="ipopt",
     progress: bool = False,
     periodic: PeriodicGait | None = None,
-    torque_rate_weight: float = TORQUE_RATE_WEIGHT,
-    torque_knot_interval: int | None = TORQUE_KNOT_INTERVAL,
+    torque_rate_weight: float = _DEFAULTS.torque_rate_weight,
+    torque_knot_interval: int | None = _DEFAULTS.torque_knot_interval,
 ) -> SyntheticTrial:
-    """A perturbed trial made by the closed loop with ``gains`` (see the module docstring).
+    """A perturbed trial made by the closed loop with ``gains`` (see the module docstring);
+    the arguments are :class:`SyntheticSettings`' fields.
 
     The open-loop torques are piecewise linear with knots every ``torque_knot_interval`` nodes
     (None: free at every node), smoothed further by ``torque_rate_weight``.
     """
-    speed = check_number("belt_speed_mps", belt_speed_mps, 0.5, 2.0, "m/s")
-    duration = check_number("duration_s", duration_s, 1.0, 120.0, "s")
-    noise = check_number("noise_deg", noise_deg, 0.0, 10.0, "deg")
-    check_number("belt_std_mps", belt_std_mps, 0.0, 0.5, "m/s")
-    check_number("torque_rate_weight", torque_rate_weight, 0.0, 1e6, "per (kN m/s)²")
-    if seed < 0:
-        raise InputError("seed", f"{seed} is negative", "a non-negative integer")
+    settings = SyntheticSettings(belt_speed_mps, duration_s, gains, noise_deg, belt_std_mps,
+                                 seed=seed, torque_rate_weight=torque_rate_weight,
+                                 torque_knot_interval=torque_knot_interval)
+    speed, duration, noise = settings.belt_speed_mps, settings.duration_s, settings.noise_deg
     start = time.perf_counter()
     say = print if progress else (lambda *a, **k: None)
     if periodic is None:
@@ -130,70 +259,19 @@ def make_synthetic_trial(
     swing_fit = fit_swing_path(measured_swings(nominal_trial, lengths["thigh"], lengths["shank"]),
                                model.leg_length_m)
 
-    nodes = int(round(duration * NODES_PER_SECOND)) + 1
+    nodes = settings.nodes
     time_s = np.linspace(0.0, duration, nodes)
     nominal = _resample_periodic(periodic, time_s)
     weight = model.mass_kg * GRAVITY_MPS2
     schedule = phase_schedule(time_s, gait_events(time_s, nominal["grf"], weight))
-    belt = belt_speed_profile(time_s, speed, belt_std_mps, seed=seed)
-
-    angle_rows = [2, 3, 4, 5, 6, 7, 8]
-    target = ca.DM(nominal["q"])
-
-    def objective_for(schedule):
-        active = schedule.torque_active()
-
-        def objective(blocks):
-            q, tau_open = blocks["q"], blocks["tau_open"]
-            angles = ca.sumsqr((q[angle_rows, :] - target[angle_rows, :]) * (180 / np.pi))
-            pelvis = ca.sumsqr((q[0:2, :] - target[0:2, :]) * 100.0)  # cm
-            smooth = torque_rate_weight * ca.sumsqr(
-                masked_torque_rate(tau_open, active, NODES_PER_SECOND))
-            return (angles + pelvis + 1e-4 * ca.sumsqr(tau_open) + smooth) / nodes
-
-        return objective
+    belt = belt_speed_profile(time_s, speed, belt_std_mps, settings.belt_cutoff_hz, seed=seed)
 
     say(f"[2/3] closed loop with true gains, {duration:.0f} s, {nodes} nodes")
-    # The stored motion must satisfy the dynamics to well below 1e-6 N m at every node; rows are
-    # scaled by body weight, so ask for a scaled violation of 1e-10 (≈ 1e-7 N).
-    # IPOPT solves it on the MX graph, as when the synthetic trials' numbers were measured:
-    # expanded to SX (the backend's default) the same NLP takes another floating-point path,
-    # and S1's 10-s trial moved to a neighbouring solution whose toe leaves the ground a node
-    # later. The trials are the reference data of every identification check, so kept stable.
-    if isinstance(backend, str):
-        options = {"expand": False} if backend == "ipopt" else {}
-        solver = get_backend(backend, constr_viol_tol=1e-10, **options)
-    else:
-        solver = backend
-    guess = (nominal["q"], nominal["v"], nominal["tau"])
-    iterations = 0
-    # Phases are fixed from gait events, and the stored events are detected from the motion's
-    # own contact forces. Contact constraints (load above/below the detection threshold by a
-    # margin at contact/swing nodes) make the detected events reproduce the phases that produced
-    # the motion; a second pass is a safety net.
-    for _ in range(MAX_PHASE_PASSES):
-        problem = build_closed_loop_problem(model, time_s, belt, schedule, swing_fit.path,
-                                            objective_for(schedule), *guess, gains=gains,
-                                            contact_margin_bw=CONTACT_MARGIN_BW,
-                                            torque_knot_interval=torque_knot_interval)
-        result = solver.solve(problem.nlp)
-        iterations += result.iterations
-        if not result.converged:
-            raise PinidError(f"synthetic trial did not converge ({result.status.value}: "
-                             f"{result.message})")
-        values = problem.unpack(result.x)
-        q, v, tau = values["q"], values["v"], values["tau_total"]
-        grf = np.column_stack([np.array(model.contact_forces(q[:, k], v[:, k], belt[k])).ravel(
-            order="F") for k in range(nodes)])
-        events = gait_events(time_s, grf, weight)
-        detected = phase_schedule(time_s, events)
-        if detected.swings == schedule.swings:
-            break
-        say(f"      phases moved ({len(detected.swings)} swings); re-solving with them")
-        schedule, guess = detected, (q, v, values["tau_open"])
-    else:
-        raise PinidError("synthetic trial: gait phases did not settle in "
-                         f"{MAX_PHASE_PASSES} passes")
+    values, grf, events, result, iterations = _solve_with_settled_phases(
+        model, time_s, belt, schedule, swing_fit.path, ca.DM(nominal["q"]),
+        (nominal["q"], nominal["v"], nominal["tau"]), settings, _closed_loop_solver(backend),
+        say)
+    q, v, tau = values["q"], values["v"], values["tau_total"]
 
     say("[3/3] measurement noise and gait events")
     rng = np.random.default_rng(seed + 1_000_003)
@@ -218,4 +296,4 @@ def make_synthetic_trial(
     trial = Trial(participant, time_s, belt, measured, events, truth=truth,
                   name=f"{participant.name}_synthetic_{speed:.1f}")
     return SyntheticTrial(trial, periodic, swing_fit, result.status.value, iterations,
-                          time.perf_counter() - start)
+                          time.perf_counter() - start, settings)

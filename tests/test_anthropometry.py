@@ -5,7 +5,8 @@ import pytest
 from pinid import TABLE1, Participant, ParticipantError, table1_participant
 from pinid.anthropometry import check_inertia
 
-# gait2d's constants for H = 1.80 m, M = 75 kg (DESIGN.md).
+# gait2d's constants for H = 1.80 m, M = 75 kg (the planar gait model of Ackermann & van den
+# Bogert 2010), which the Winter fractions of pinid.anthropometry must reproduce.
 GAIT2D = {
     "trunk": dict(mass=50.85, inertia=3.1777, com=(0.0, 0.3155)),
     "thigh": dict(mass=7.5, length=0.441, inertia=0.1522),

@@ -36,7 +36,7 @@ def _joint(name, kind, parent, child, xyz=(0.0, 0.0, 0.0), axis=None) -> str:
 
 
 def planar_robot_urdf() -> str:
-    """A 9-DoF planar biped in the layout of DESIGN.md "Coordinates", with generic numbers.
+    """A 9-DoF planar biped in the layout of :mod:`pinid.conventions`, with generic numbers.
 
     Root: prismatic x, prismatic z, revolute pitch (massless links ``base_x``, ``base_z``) carrying
     the trunk; then right and left hip, knee, ankle (revolute about +-y), heel and toe frames on

@@ -79,3 +79,66 @@ def test_printed_gains_carry_their_standard_errors(capsys):
     lines = {line.split()[0]: line for line in format_identification(result).splitlines()[1:]}
     assert "± 0.01" in lines["P1"] and "error  +0.00 %" in lines["P1"]
     assert "± on bound" in lines["Kd_knee"]
+
+
+def test_result_file_round_trips(tmp_path, reference_participant):
+    from pinid.identification import Formulation, StartStrategy
+
+    starts = [_start(1, "converged", 0.50, 0.70), _start(2, "failed", float("nan")),
+              _start(3, "converged", 0.52, 0.72)]
+    result = IdentificationResult(
+        "ipopt", "t", starts, {"gains": Gains().to_dict(), "noise_deg": 0.5, "seed": 1},
+        default_swing_path(), np.linspace(0, 0.04, 3), "trial.json", reference_participant,
+        Formulation(torque_knot_interval=None, gain_bounds={"P1": (-2.0, 2.0)}),
+        StartStrategy(fixed_gain_stage=False))
+    path = result.save(tmp_path / "r.json")
+    loaded = IdentificationResult.load(path)
+    assert json.dumps(loaded.to_dict(), indent=1) == path.read_text()
+    assert loaded.formulation == result.formulation and loaded.strategy == result.strategy
+    assert loaded.participant == reference_participant
+    assert loaded.best.seed == 1 and loaded.best.q.shape == (3, 9)
+    assert np.isnan(loaded.starts[1].objective)
+    with pytest.raises(InputError, match="version"):
+        IdentificationResult.from_dict(result.to_dict() | {"version": 99})
+
+
+def test_settings_validate_and_fill_gain_bounds():
+    from pinid.controller import GAIN_BOUNDS
+    from pinid.identification import Formulation, StartStrategy
+
+    formulation = Formulation(gain_bounds={"Kp_hip": (600, 4000)})
+    assert formulation.gain_bounds == {**GAIN_BOUNDS, "Kp_hip": (600.0, 4000.0)}
+    for bad in ({"torque_knot_interval": 0}, {"contact_margin_bw": 0.5}, {"tracked": (3, 3)},
+                {"tracked": (9,)}, {"tracking_weight": 0.0}, {"gain_bounds": {"P3": (0, 1)}},
+                {"gain_bounds": {"P1": (1.0, -1.0)}}):
+        with pytest.raises(InputError, match=next(iter(bad))):
+            Formulation(**bad)
+    with pytest.raises(InputError, match="stage0_cutoff_hz"):
+        StartStrategy(stage0_cutoff_hz=0.0)
+
+
+def test_synthetic_and_identification_share_the_torque_knots():
+    """Synthetic truths lie in the identified model class only if both use the same knots."""
+    from pinid.identification import Formulation
+    from pinid.synthetic import SyntheticSettings
+
+    assert SyntheticSettings().torque_knot_interval == Formulation().torque_knot_interval
+    with pytest.raises(InputError, match="belt_speed_mps"):
+        SyntheticSettings(belt_speed_mps=3.0)
+
+
+def test_named_residual_noise_selects_rows_by_name():
+    import casadi as ca
+
+    from pinid.collocation import LeastSquares, ResidualTerm
+
+    x = ca.SX.sym("x", 5)
+    squares = LeastSquares.of([ResidualTerm("prior", 4.0, x[:2]),
+                               ResidualTerm("unused", 0.0, x),
+                               ResidualTerm("data", 0.25, x[2:])])
+    assert squares.rows == {"prior": slice(0, 2), "data": slice(2, 5)}
+    assert squares.noise({"data": 2.0}).tolist() == [0.0, 0.0, 1.0, 1.0, 1.0]
+    value = ca.Function("f", [x], [squares.f - ca.sumsqr(squares.residuals)])(np.arange(5.0))
+    assert float(value) == pytest.approx(0.0, abs=1e-12)
+    with pytest.raises(ValueError, match="repeat"):
+        LeastSquares.of([ResidualTerm("a", 1.0, x), ResidualTerm("a", 1.0, x)])

@@ -17,7 +17,8 @@ import pytest
 
 from backends import Status, get_backend
 from pinid import benchmark as B
-from pinid.identification import tracking_objective
+from pinid.collocation import LeastSquares
+from pinid.identification import Formulation, tracking_objective
 from pinid.synthetic import TRUE_GAINS
 
 
@@ -48,12 +49,19 @@ def test_tracking_residuals_reproduce_objective(reference_participant, rate_weig
     n = 21
     rng = np.random.default_rng(0)
     trial = _trial(reference_participant, n, rng)
-    objective = tracking_objective(trial, (3, 4, 5, 6, 7, 8), torque_rate_weight=rate_weight)
-    blocks = {"q": ca.DM(rng.standard_normal((9, n))),
-              "tau_open": ca.DM(100 * rng.standard_normal((6, n)))}
-    f = float(objective(blocks))
-    r = objective.residuals(blocks)
-    assert float(ca.sumsqr(r)) == pytest.approx(f, rel=1e-12)
+    q, tau = rng.standard_normal((9, n)), 100 * rng.standard_normal((6, n))
+    terms = tracking_objective(trial, Formulation(torque_rate_weight=rate_weight))(
+        {"q": ca.DM(q), "tau_open": ca.DM(tau)})
+    squares = LeastSquares.of(terms)
+    f = float(squares.f)
+    # the objective's definition: mean squares of the leg-angle error (deg) and of the torques
+    rate = np.diff(tau[:, 1:], axis=1) * trial.sample_rate_hz / 1000.0
+    expected = (0.99 * np.mean(np.degrees(q[3:] - trial.q.T[3:]) ** 2)
+                + 0.01 * 1e-4 * np.mean(tau**2) + rate_weight * np.sum(rate**2) / (6 * n))
+    assert f == pytest.approx(expected, rel=1e-12)
+    assert float(ca.sumsqr(squares.residuals)) == pytest.approx(f, rel=1e-12)
+    assert squares.rows["tracking"] == slice(0, 6 * n)
+    assert ("torque_rate" in squares.rows) == (rate_weight > 0)
 
 
 def _trial(participant, n, rng):

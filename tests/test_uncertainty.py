@@ -1,4 +1,4 @@
-"""Linearised standard errors of least-squares NLP estimates (pinid.uncertainty)."""
+"""Linearised standard errors of least-squares NLP estimates (pinid.identification.uncertainty)."""
 
 import casadi as ca
 import numpy as np
@@ -6,7 +6,7 @@ import pytest
 
 from backends import NLP, get_backend
 from pinid.errors import InputError, PinidError
-from pinid.uncertainty import least_squares_covariance
+from pinid.identification.uncertainty import least_squares_covariance
 
 
 def _line_fit_nlp(t, y, lower_slope=-np.inf):

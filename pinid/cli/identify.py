@@ -5,19 +5,18 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ..settings import default, field_help
+
 
 def run(args: argparse.Namespace) -> int:
-    from ..identification import IdentificationSettings, format_identification, identify
+    from ..identification import format_identification, identify
     from ..trial import load_trial
 
     trial = load_trial(args.trial)
     output = Path(args.output)
-    settings = IdentificationSettings(
-        torque_knot_interval=args.torque_knots,
-        contact_margin_bw=None if args.no_contact_constraints else 0.0)
     result = identify(trial, backend=args.backend, starts=args.starts, seed=args.seed,
                       workers=args.workers, swing_path=args.swing_path, progress=True,
-                      settings=settings)
+                      formulation=formulation_from_args(args))
     result.trial_file = str(Path(args.trial).resolve())
     result.save(output)
     print(format_identification(result))
@@ -25,7 +24,17 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def formulation_from_args(args: argparse.Namespace):
+    """The :class:`~pinid.identification.Formulation` that the command-line flags choose."""
+    from ..identification import Formulation
+
+    contact = {"contact_margin_bw": None} if args.no_contact_constraints else {}
+    return Formulation(torque_knot_interval=args.torque_knots, **contact)
+
+
 def add_parser(subcommands) -> argparse.ArgumentParser:
+    from ..identification.formulation import Formulation
+
     parser = subcommands.add_parser("identify", help="identify controller gains from a trial")
     parser.add_argument("trial", metavar="TRIAL", help="a pinid trial file")
     parser.add_argument("--backend", default="ipopt", help="NLP backend (ipopt, sqp-osqp, …)")
@@ -35,12 +44,12 @@ def add_parser(subcommands) -> argparse.ArgumentParser:
     parser.add_argument("--swing-path", default="auto", choices=("auto", "stored", "fit"),
                         help="swing-path shape: stored with the trial, fitted to its swings, or "
                              "auto (stored if present)")
-    parser.add_argument("--torque-knots", type=int, default=5, metavar="NODES",
-                        help="open-loop torques piecewise linear with knots every NODES nodes "
-                             "(default 5 = 0.1 s at 50 Hz; 1 = one per node, as the paper)")
+    parser.add_argument("--torque-knots", type=int, metavar="NODES",
+                        default=default(Formulation, "torque_knot_interval"),
+                        help=field_help(Formulation, "torque_knot_interval"))
     parser.add_argument("--no-contact-constraints", action="store_true",
-                        help="let the model touch down where it likes (the paper's problem); "
-                             "by default its contact phases follow the trial's gait events")
+                        help="drop the contact-phase constraints (the paper's problem); "
+                             "without this flag: " + field_help(Formulation, "contact_margin_bw"))
     parser.add_argument("-o", "--output", required=True, metavar="FILE", help="result JSON")
     parser.set_defaults(func=run)
     return parser

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ..settings import default, field_help
 from .participant import add_participant_arguments, participant_from_args
 
 GAIN_FLAGS = (("P1", "p1", "-"), ("P2", "p2", "-"), ("Kp_hip", "kp_hip", "N m/rad"),
@@ -44,19 +45,26 @@ def run(args: argparse.Namespace) -> int:
 
 
 def add_parser(subcommands) -> argparse.ArgumentParser:
+    from ..synthetic import SyntheticSettings
+
     parser = subcommands.add_parser("synth",
                                     help="make a synthetic perturbed trial with known gains")
     add_participant_arguments(parser)
-    parser.add_argument("--speed", type=float, default=1.2, help="mean belt speed (m/s)")
-    parser.add_argument("--duration", type=float, default=10.0, help="trial duration (s)")
-    parser.add_argument("--seed", type=int, default=1, help="random seed (belt profile, noise)")
-    parser.add_argument("--noise-deg", type=float, default=0.5, help="joint-angle noise (deg)")
-    parser.add_argument("--belt-std", type=float, default=0.1,
-                        help="belt-speed standard deviation (m/s)")
+    for flag, name, kind in (("--speed", "belt_speed_mps", float),
+                             ("--duration", "duration_s", float), ("--seed", "seed", int),
+                             ("--noise-deg", "noise_deg", float),
+                             ("--belt-std", "belt_std_mps", float)):
+        parser.add_argument(flag, type=kind, default=default(SyntheticSettings, name),
+                            help=field_help(SyntheticSettings, name))
     for _, flag, unit in GAIN_FLAGS:
         parser.add_argument(f"--{flag.replace('_', '-')}", type=float,
-                            help=f"true gain ({unit})")
+                            help=f"true gain ({unit}; default "
+                                 f"{getattr(default(SyntheticSettings, 'gains'), _gain(flag))})")
     parser.add_argument("--backend", default="ipopt", help="NLP backend (default ipopt)")
     parser.add_argument("-o", "--output", required=True, metavar="FILE", help="trial file")
     parser.set_defaults(func=run)
     return parser
+
+
+def _gain(flag: str) -> str:
+    return next(name for name, f, _ in GAIN_FLAGS if f == flag)

@@ -7,6 +7,10 @@ Jacobian A). So  Cov(x̂) = M Jᵀ Σ J M,  Σ the noise covariance of the resid
 columns of M are the top-left block of the inverse KKT matrix [[JᵀJ, Aᵀ], [A, 0]], found by one
 sparse LU factorisation; variables on a bound count as fixed (zero variance). This is the
 Cramér–Rao bound of the linearised problem when the noise is Gaussian and the model exact.
+
+:func:`gain_standard_errors` applies it to an identification solution, with white angle noise
+on the objective's ``"tracking"`` residual term; :func:`expected_standard_errors` at the truth
+of a synthetic trial.
 """
 
 from __future__ import annotations
@@ -18,7 +22,15 @@ from scipy.sparse.linalg import splu
 
 from backends import NLP
 
-from .errors import InputError, PinidError
+from ..closed_loop import ClosedLoopProblem
+from ..controller import GAIN_NAMES, Gains
+from ..errors import InputError, PinidError
+from ..model import GaitModel
+from ..swing_path import SwingPath
+from ..trial import Trial
+from .formulation import Formulation
+from .objective import TRACKING
+from .problem import closed_loop_problem
 
 ACTIVE_TOLERANCE = 1e-6
 """A constraint or bound within this (relative to max(1, |bound|)) of its limit is active."""
@@ -93,3 +105,48 @@ def least_squares_covariance(nlp: NLP, x: np.ndarray, selected, residual_noise_s
     covariance[fixed, :] = 0.0
     covariance[:, fixed] = 0.0
     return covariance
+
+
+def gain_standard_errors(problem: ClosedLoopProblem, x_raw, noise_deg: float,
+                         measured: tuple[str, ...] = (TRACKING,)) -> dict[str, float | None]:
+    """Standard error of each identified gain (its own units) at the solution ``x_raw``.
+
+    Linearised least squares (:func:`least_squares_covariance`): white noise of ``noise_deg``
+    on every entry of the ``measured`` residual terms (by name; the others are priors), the
+    states, torques and gains all free under the dynamics. It says how far the noise alone
+    can move each gain; a gain on its bound gets None.
+    """
+    if problem.least_squares is None:
+        raise InputError("problem", "its objective has no residual terms",
+                         "an identification problem")
+    index, scale = problem.variables.locate("gains")
+    noise = problem.least_squares.noise({name: noise_deg for name in measured})
+    covariance = least_squares_covariance(problem.nlp, x_raw, index, noise)
+    errors = np.sqrt(np.clip(np.diag(covariance), 0.0, None)) * np.abs(scale)
+    return {n: (float(e) if covariance[i, i] > 0 else None)
+            for i, (n, e) in enumerate(zip(GAIN_NAMES, errors, strict=True))}
+
+
+def expected_standard_errors(trial: Trial, model: GaitModel, noise_deg: float | None = None,
+                             formulation: Formulation | None = None
+                             ) -> dict[str, float | None]:
+    """Standard error of each gain (its units) that the identification can reach on a
+    synthetic ``trial``, from its true motion and gains: how far angle noise of ``noise_deg``
+    (default: the trial's own) moves the least-squares estimate, to first order. A design
+    tool — e.g. whether a trial's duration and noise can pin the gains to 10 %.
+    """
+    truth = trial.truth or {}
+    missing = [k for k in ("gains", "q", "v", "tau", "swing_path") if k not in truth]
+    if missing:
+        raise InputError("trial.truth", f"lacks {', '.join(missing)}",
+                         "a synthetic trial (pinid synth) that stores its true motion")
+    noise = truth.get("noise_deg") if noise_deg is None else noise_deg
+    if noise is None or not 0 < float(noise) <= 10:
+        raise InputError("noise_deg", f"{noise} is out of range", "0 to 10 deg")
+    gains = Gains.from_dict(truth["gains"])
+    q, v, tau = (np.asarray(truth[k], float).T for k in ("q", "v", "tau"))
+    # At the truth the open-loop torques are the true total torques outside the PD rows; the
+    # builder's guess drops the PD rows and fits the knots, so x0 is the true solution.
+    problem = closed_loop_problem(trial, model, SwingPath.from_dict(truth["swing_path"]),
+                                  formulation or Formulation(), q, v, tau, gain_guess=gains)
+    return gain_standard_errors(problem, problem.nlp.x0, float(noise))

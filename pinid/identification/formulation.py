@@ -1,0 +1,106 @@
+"""What the identification solves: :class:`Formulation`, the single source of its defaults.
+
+The objective (gait paper 2.4, S3–S4) is ``tracking_weight`` · mean squared error of the tracked
+coordinates (deg; pelvis in cm) + ``torque_weight`` · mean squared open-loop torque (N² m²) +
+``torque_rate_weight`` · mean squared open-loop torque rate ((kN m/s)²), subject to the
+closed-loop collocation of :mod:`pinid.closed_loop`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+from ..controller import GAIN_BOUNDS, GAIN_NAMES
+from ..conventions import COORDINATES, LEG_JOINTS
+from ..errors import InputError
+from ..events import CONTACT_THRESHOLD_BW
+from ..settings import known_fields, setting
+
+LEG_ROWS: tuple[int, ...] = tuple(COORDINATES.index(name) for name in LEG_JOINTS)
+"""Rows of the six leg joint angles in q."""
+
+
+def _range_error(name: str, value, expected: str) -> InputError:
+    return InputError(name, f"{value} is out of range", expected)
+
+
+@dataclass(frozen=True)
+class Formulation:
+    """The identification NLP: its unknowns, constraints and objective weights.
+
+    Defaults are pinid's formulation; ``Formulation(torque_knot_interval=None,
+    contact_margin_bw=None, torque_rate_weight=0.1)`` is the gait paper's. With a free torque
+    per node the fit follows the angle noise and biases the PD gains; knots every 5 nodes
+    (0.1 s at 50 Hz, the default of :class:`~pinid.synthetic.SyntheticSettings` too, so
+    synthetic truths lie in the identified model class) cannot. The contact constraints make
+    the identified motion touch down when the data does. The torque-rate prior is 0 because
+    knotted torques cannot follow the noise anyway; 0.1 suits per-node torques.
+    """
+
+    torque_knot_interval: int | None = setting(5,
+        "open-loop torques piecewise linear with knots this many nodes apart (5 = 0.1 s "
+        "at 50 Hz; 1 or None = one per node, as the paper)")
+    contact_margin_bw: float | None = setting(0.0,
+        "margin (body weights) by which each leg's vertical model load stays above the "
+        "contact threshold at the trial's stance nodes and below it in swing; None: "
+        "no contact constraints (the paper's problem)")
+    contact_threshold_bw: float = setting(CONTACT_THRESHOLD_BW,
+        "vertical load (body weights) separating contact from swing, as in the event "
+        "detection")
+    tracking_weight: float = setting(0.99,
+        "weight of the mean squared tracking error (deg², pelvis cm²)")
+    torque_weight: float = setting(0.01 * 1e-4,
+        "weight of the mean squared open-loop torque (N² m²)")
+    torque_rate_weight: float = setting(0.0,
+        "weight of the mean squared open-loop torque rate ((kN m/s)²)")
+    tracked: tuple[int, ...] = setting(LEG_ROWS,
+        "rows of q whose measured values are tracked (the six leg joint angles)")
+    gain_bounds: dict[str, tuple[float, float]] = setting(
+        text="bounds of each gain (its units); gains not named keep pinid.controller.GAIN_BOUNDS",
+        factory=lambda: dict(GAIN_BOUNDS))
+
+    def __post_init__(self) -> None:
+        if self.torque_knot_interval is not None and not 1 <= self.torque_knot_interval <= 50:
+            raise _range_error("torque_knot_interval", self.torque_knot_interval,
+                               "1 to 50 nodes, or None")
+        if self.contact_margin_bw is not None and not 0 <= self.contact_margin_bw <= 0.04:
+            raise _range_error("contact_margin_bw", self.contact_margin_bw,
+                               "0 to 0.04 body weights, or None")
+        if not 0 < self.contact_threshold_bw <= 0.5:
+            raise _range_error("contact_threshold_bw", self.contact_threshold_bw,
+                               "0 to 0.5 body weights")
+        if not 0 < self.tracking_weight <= 1e6:
+            raise _range_error("tracking_weight", self.tracking_weight, "0 to 1e6")
+        for name in ("torque_rate_weight", "torque_weight"):
+            if not 0 <= getattr(self, name) <= 1e6:
+                raise _range_error(name, getattr(self, name), "0 to 1e6")
+        tracked = tuple(int(row) for row in self.tracked)
+        if not tracked or len(set(tracked)) != len(tracked) or not all(
+                0 <= row < len(COORDINATES) for row in tracked):
+            raise InputError("tracked", f"{self.tracked} is not a set of rows of q",
+                             f"distinct rows 0 to {len(COORDINATES) - 1}")
+        object.__setattr__(self, "tracked", tracked)
+        object.__setattr__(self, "gain_bounds", _gain_bounds(self.gain_bounds))
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Formulation:
+        """A formulation from :meth:`to_dict`'s fields (other keys are ignored)."""
+        return cls(**known_fields(cls, data))
+
+
+def _gain_bounds(given) -> dict[str, tuple[float, float]]:
+    unknown = sorted(set(given) - set(GAIN_NAMES))
+    if unknown:
+        raise InputError("gain_bounds", f"names unknown gains {', '.join(unknown)}",
+                         ", ".join(GAIN_NAMES))
+    bounds = {**GAIN_BOUNDS, **{n: (float(b[0]), float(b[1])) for n, b in given.items()}}
+    for name, (low, high) in bounds.items():
+        if not low < high:
+            raise InputError(f"gain_bounds.{name}", f"({low}, {high}) is empty",
+                             "lower < upper")
+    return {name: bounds[name] for name in GAIN_NAMES}

@@ -1,0 +1,209 @@
+"""Results of the multi-start identification, their file (JSON) and their printout.
+
+File layout (``"format": "pinid-identification-result"``, version 1): ``backend``, ``trial``
+(name), ``trial_file``, ``participant``, ``swing_path``, ``settings`` (the fields of
+:class:`~pinid.identification.Formulation` and :class:`~pinid.identification.StartStrategy`),
+``best`` (the best start's summary with its ``trajectory`` {time_s, q} and ``grf`` {time_s,
+forces}), ``starts`` (every start's summary), ``similar_best`` {count, gain_std_percent} and
+``truth`` {gains, noise_deg, seed} of a synthetic trial.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..anthropometry import Participant
+from ..controller import GAIN_NAMES
+from ..conventions import LEG_JOINTS
+from ..errors import InputError
+from ..io.atomic import write_text_atomic
+from ..swing_path import SwingPath
+from .formulation import Formulation
+from .start import StartStrategy
+
+RESULT_FORMAT = "pinid-identification-result"
+RESULT_VERSION = 1
+SIMILAR_BEST_TOLERANCE = 0.05
+"""Starts whose tracking RMS is within this fraction of the best one's are "similar best"."""
+
+
+@dataclass
+class StartResult:
+    """One start of the multi-start identification."""
+
+    seed: int
+    status: str
+    objective: float
+    gains: dict[str, float]
+    initial_gains: dict[str, float]
+    rms_deg: float
+    r2: float
+    iterations: int
+    wall_time_s: float
+    message: str
+    r2_per_joint: dict[str, float] = field(default_factory=dict)
+    q: np.ndarray | None = None
+    grf: np.ndarray | None = None
+    gain_standard_errors: dict[str, float | None] = field(default_factory=dict)
+    """Linearised standard error of each gain (its units) for white angle noise of the fit's
+    RMS (:func:`~pinid.identification.gain_standard_errors`); None for a gain on its bound."""
+
+    @property
+    def converged(self) -> bool:
+        return self.status == "converged"
+
+    def summary(self) -> dict[str, Any]:
+        data = asdict(self)
+        data.pop("q")
+        data.pop("grf")
+        return data
+
+    @classmethod
+    def from_summary(cls, data: dict[str, Any]) -> StartResult:
+        """A start from :meth:`summary` (without its trajectory)."""
+        names = {f.name for f in fields(cls)} - {"q", "grf"}
+        return cls(**{k: v for k, v in data.items() if k in names})
+
+
+def fit_metrics(identified: np.ndarray, measured: np.ndarray) -> tuple[float, float, dict]:
+    """(R² of the six leg angles stacked, RMS error in degrees, R² per joint); angles n × 6."""
+    error = identified - measured
+    centred = measured - measured.mean(axis=0)
+    r2 = 1.0 - float(np.sum(error**2) / np.sum(centred**2))
+    per_joint = {name: 1.0 - float(np.sum(error[:, j] ** 2) / np.sum(centred[:, j] ** 2))
+                 for j, name in enumerate(LEG_JOINTS)}
+    return r2, float(np.degrees(np.sqrt(np.mean(error**2)))), per_joint
+
+
+@dataclass
+class IdentificationResult:
+    """Multi-start identification result (the module docstring gives the file layout)."""
+
+    backend: str
+    trial_name: str
+    starts: list[StartResult]
+    truth: dict[str, Any]
+    swing_path: SwingPath
+    time_s: np.ndarray
+    trial_file: str | None = None
+    participant: Participant | None = None
+    formulation: Formulation = field(default_factory=Formulation)
+    strategy: StartStrategy = field(default_factory=StartStrategy)
+
+    @property
+    def best(self) -> StartResult | None:
+        """Lowest tracking RMS among converged starts (None if no start converged)."""
+        converged = [s for s in self.starts if s.converged]
+        return min(converged, key=lambda s: s.rms_deg) if converged else None
+
+    @property
+    def similar_best(self) -> list[StartResult]:
+        best = self.best
+        if best is None:
+            return []
+        return [s for s in self.starts if s.converged
+                and s.rms_deg <= best.rms_deg * (1 + SIMILAR_BEST_TOLERANCE)]
+
+    def gain_std_percent(self) -> dict[str, float | None]:
+        similar = self.similar_best
+        if len(similar) < 2:
+            return {n: None for n in GAIN_NAMES}
+        values = np.array([[s.gains[n] for n in GAIN_NAMES] for s in similar])
+        return {n: float(100 * np.std(values[:, i], ddof=1) / abs(np.mean(values[:, i])))
+                for i, n in enumerate(GAIN_NAMES)}
+
+    def to_dict(self) -> dict[str, Any]:
+        best = self.best
+        best_dict = None
+        if best is not None:
+            best_dict = best.summary() | {
+                "trajectory": {"time_s": self.time_s.tolist(), "q": best.q.tolist()},
+                "grf": {"time_s": self.time_s.tolist(), "forces": best.grf.tolist()},
+            }
+        return {
+            "format": RESULT_FORMAT,
+            "version": RESULT_VERSION,
+            "backend": self.backend,
+            "trial": self.trial_name,
+            "trial_file": self.trial_file,
+            "participant": self.participant.to_dict() if self.participant else None,
+            "swing_path": self.swing_path.to_dict(),
+            "settings": self.formulation.to_dict() | self.strategy.to_dict(),
+            "best": best_dict,
+            "starts": [s.summary() for s in self.starts],
+            "similar_best": {"count": len(self.similar_best),
+                             "gain_std_percent": self.gain_std_percent()},
+            "truth": {"gains": self.truth["gains"], "noise_deg": self.truth.get("noise_deg"),
+                      "seed": self.truth.get("seed")} if self.truth.get("gains") else None,
+        }
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the result file (JSON) atomically; returns the path."""
+        return write_text_atomic(path, json.dumps(self.to_dict(), indent=1))
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> IdentificationResult:
+        """The result :meth:`to_dict` describes. Only the best start keeps its trajectory and
+        forces, and the truth only its gains, noise and seed, as in the file."""
+        if not isinstance(data, dict) or data.get("format") != RESULT_FORMAT:
+            raise InputError("format", "is not an identification result", RESULT_FORMAT)
+        if data.get("version") != RESULT_VERSION:
+            raise InputError("version", f"{data.get('version')!r} is unsupported",
+                             str(RESULT_VERSION))
+        try:
+            starts = [StartResult.from_summary(s) for s in data["starts"]]
+            settings = data.get("settings") or {}
+            result = cls(data["backend"], data["trial"], starts, data.get("truth") or {},
+                         SwingPath.from_dict(data["swing_path"]), np.empty(0),
+                         data.get("trial_file"),
+                         Participant.from_dict(data["participant"]) if data.get("participant")
+                         else None, Formulation.from_dict(settings),
+                         StartStrategy.from_dict(settings))
+        except (KeyError, TypeError) as error:
+            raise InputError("result", f"is malformed ({error})",
+                             "a file written by IdentificationResult.save") from None
+        best, saved = result.best, data.get("best")
+        if best is not None and saved:
+            result.time_s = np.asarray(saved["trajectory"]["time_s"], float)
+            best.q = np.asarray(saved["trajectory"]["q"], float)
+            best.grf = np.asarray(saved["grf"]["forces"], float)
+        return result
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> IdentificationResult:
+        """Read a result file written by :meth:`save`."""
+        try:
+            data = json.loads(Path(path).read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+            raise InputError("result", f"{path} cannot be read ({error})",
+                             "a pinid identification-result JSON file") from None
+        return cls.from_dict(data)
+
+
+def format_identification(result: IdentificationResult) -> str:
+    """The recovered gains ± their standard error from the noise alone, beside the truth
+    (when the trial has one), one line per gain; or which starts failed and how."""
+    best = result.best
+    if best is None:
+        return "no start converged: " + ", ".join(f"seed {s.seed}: {s.status}"
+                                                  for s in result.starts)
+    truth = (result.truth or {}).get("gains") or {}
+    lines = [f"best start: seed {best.seed}, R² {best.r2:.4f}, RMS {best.rms_deg:.2f}°, "
+             f"{best.iterations} iterations, {best.wall_time_s:.0f} s "
+             f"({len(result.similar_best)} similar best of {len(result.starts)})"]
+    for name in GAIN_NAMES:
+        line = f"  {name:8s} {best.gains[name]:10.4g}"
+        standard_error = best.gain_standard_errors.get(name)
+        line += (f" ± {standard_error:<8.2g}" if standard_error is not None
+                 else " ± on bound" if name in best.gain_standard_errors else "")
+        if name in truth:
+            error = 100 * (best.gains[name] - truth[name]) / abs(truth[name])
+            line += f"   truth {truth[name]:10.4g}   error {error:+6.2f} %"
+        lines.append(line)
+    return "\n".join(lines)

@@ -1,0 +1,182 @@
+"""How a start is prepared: :class:`StartStrategy`, the start's guess and the staged start.
+
+Each start solves stages before the identification itself (the gait paper starts from the
+data directly): stage 0, an open-loop fit (smooth per-node torques) to the data low-passed at
+``stage0_cutoff_hz``; then the closed loop with the gains fixed at the start's values. Only then
+are the gains freed. Starts from the raw data tend to land in minima where the swing foot
+touches down early or late.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from backends import Backend, get_backend
+
+from ..closed_loop import ClosedLoopProblem
+from ..controller import GAIN_NAMES, Gains
+from ..conventions import COORDINATES
+from ..errors import InputError
+from ..model import GaitModel
+from ..phases import phase_schedule
+from ..settings import known_fields, setting
+from ..swing_path import SwingPath
+from ..trial import Trial
+from .formulation import Formulation
+from .problem import check_trial, closed_loop_problem
+
+TORQUE_CLIP_NM = 1000.0
+"""Bound (N m) on the inverse-dynamics torques of the first guess."""
+
+
+@dataclass(frozen=True)
+class StartStrategy:
+    """How each start's first guess is made (the NLP solved is :class:`Formulation`'s)."""
+
+    homotopy: bool = setting(True,
+        "solve the stages (open-loop fit, fixed-gain closed loop) before freeing the "
+        "gains; without, start from the perturbed low-passed data")
+    fixed_gain_stage: bool = setting(True,
+        "before freeing the gains, solve the closed loop with the gains fixed at the "
+        "start's values (a feasible closed-loop motion to start from)")
+    stage0_cutoff_hz: float = setting(6.0,
+        "low-pass cutoff (Hz) of the data the start follows and stage 0 tracks")
+    state_perturbation_deg: float = setting(0.5,
+        "standard deviation (deg) of the smooth random perturbation of the start's "
+        "angles")
+    stage0_torque_rate_weight: float = setting(1.0,
+        "weight of the torque-rate prior ((kN m/s)²) in stage 0")
+
+    def __post_init__(self) -> None:
+        if not 0 < self.stage0_cutoff_hz <= 25:
+            raise InputError("stage0_cutoff_hz", f"{self.stage0_cutoff_hz} is out of range",
+                             "0 to 25 Hz")
+        if not 0 <= self.state_perturbation_deg <= 10:
+            raise InputError("state_perturbation_deg",
+                             f"{self.state_perturbation_deg} is out of range", "0 to 10 deg")
+        if not 0 <= self.stage0_torque_rate_weight <= 1e6:
+            raise InputError("stage0_torque_rate_weight",
+                             f"{self.stage0_torque_rate_weight} is out of range", "0 to 1e6")
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> StartStrategy:
+        """A strategy from :meth:`to_dict`'s fields (other keys are ignored)."""
+        return cls(**known_fields(cls, data))
+
+
+def lowpass(q: np.ndarray, sample_rate_hz: float, cutoff_hz: float) -> np.ndarray:
+    """Zero-lag 4th-order Butterworth low-pass of each column of ``q`` (n × m)."""
+    from scipy.signal import butter, sosfiltfilt
+
+    cutoff = min(cutoff_hz, 0.4 * sample_rate_hz)
+    return sosfiltfilt(butter(4, cutoff, fs=sample_rate_hz, output="sos"), q, axis=0)
+
+
+def initial_guess(trial: Trial, model: GaitModel, rng: np.random.Generator,
+                  perturbation_deg: float):
+    """(q, v, τ) start of the solver: the trial's angles plus a smooth random perturbation
+    (std ``perturbation_deg``), velocities by backward differences, and the joint torques of
+    inverse dynamics (with contact) of that motion."""
+    rate = trial.sample_rate_hz
+    q = trial.q.copy()
+    if perturbation_deg > 0:
+        wobble = lowpass(rng.standard_normal(q[:, 2:].shape), rate, 1.0)
+        wobble *= np.radians(perturbation_deg) / max(np.std(wobble), 1e-12)
+        q[:, 2:] += wobble
+    nodes = len(trial.time_s)
+    # Backward differences, as the collocation's kinematic rows q_k − q_{k−1} = h v_k require:
+    # central differences leave those rows violated and send the first Newton steps astray.
+    v = np.vstack([np.zeros((1, 9)), np.diff(q, axis=0)]) / np.gradient(trial.time_s)[:, None]
+    v[0] = v[1]
+    a = np.vstack([np.zeros((1, 9)), np.diff(v, axis=0)]) / np.gradient(trial.time_s)[:, None]
+    residual = model.residual.map(nodes)(q.T, v.T, a.T, np.zeros((6, nodes)),
+                                         trial.belt_speed_mps[None, :])
+    return q.T, v.T, np.clip(np.array(residual)[3:], -TORQUE_CLIP_NM, TORQUE_CLIP_NM)
+
+
+def draw_gains(rng: np.random.Generator, bounds: dict) -> Gains:
+    """Start gains uniform within ``bounds`` (the first draws of a start's generator)."""
+    return Gains(**{n: float(rng.uniform(*bounds[n])) for n in GAIN_NAMES})
+
+
+def _stage_result(backend, problem: ClosedLoopProblem, iterations: int):
+    """Solve ``problem``; (its unpacked solution or None, iterations so far)."""
+    result = get_backend(backend).solve(problem.nlp)
+    usable = result.status.value in ("converged", "iteration_limit")
+    return (problem.unpack(result.x) if usable else None), iterations + result.iterations
+
+
+def staged_start(trial: Trial, smooth: Trial, model: GaitModel, swing_path: SwingPath,
+                 initial_gains: Gains, guess, formulation: Formulation, strategy: StartStrategy,
+                 backend: str | Backend):
+    """(q, v, τ, stage iterations): ``guess`` (q, v, τ) after stage 0 and (with
+    ``strategy.fixed_gain_stage``) the closed loop with the gains fixed at ``initial_gains``.
+
+    Stage 0: every joint open-loop with smooth per-node torques, tracking all nine coordinates
+    of the low-passed data ``smooth`` — a smooth, dynamically consistent motion close to the
+    data (from raw data the first Newton steps wander into poor local minima). It has no
+    contact constraints: they make this stage's touchdowns worse, not better. A stage that
+    fails leaves the guess as it was.
+    """
+    q, v, tau = guess
+    schedule = phase_schedule(trial.time_s, trial.events)
+    open_loop = dataclasses.replace(
+        schedule, swings=(),
+        swinging={side: np.zeros_like(f) for side, f in schedule.swinging.items()})
+    stage0 = dataclasses.replace(
+        formulation, torque_knot_interval=None, contact_margin_bw=None,
+        tracked=tuple(range(len(COORDINATES))),
+        torque_rate_weight=strategy.stage0_torque_rate_weight)
+    staged, iterations = _stage_result(backend, closed_loop_problem(
+        smooth, model, swing_path, stage0, q, v, tau, gains=initial_gains, schedule=open_loop), 0)
+    if staged is not None:
+        q, v, tau = staged["q"], staged["v"], staged["tau_total"]
+    if strategy.fixed_gain_stage:
+        staged, iterations = _stage_result(backend, closed_loop_problem(
+            trial, model, swing_path, formulation, q, v, tau, gains=initial_gains,
+            gain_guess=initial_gains), iterations)
+        if staged is not None:
+            q, v, tau = staged["q"], staged["v"], staged["tau_total"]
+    return q, v, tau, iterations
+
+
+def identification_problem(trial: Trial, model: GaitModel, swing_path: SwingPath,
+                           seed: int = 1, initial_gains: Gains | None = None,
+                           formulation: Formulation | None = None,
+                           strategy: StartStrategy | None = None,
+                           backend: str | Backend = "ipopt"):
+    """The closed-loop identification problem (free gains) of one seeded start, as
+    :func:`~pinid.identification.solve_start` solves it: ``(problem, initial_gains,
+    iterations of the stages)``.
+
+    ``problem.nlp.x0`` is where the identification solve begins: with ``strategy.homotopy``
+    the result of :func:`staged_start` (its stages solved with ``backend``), else the
+    perturbed low-passed data. Gains start at ``initial_gains`` (uniform within the bounds
+    from ``seed`` if None). Reproducible for a trial and seed, so backends can be compared on
+    the same NLP from the same x0.
+    """
+    check_trial(trial)
+    formulation = formulation or Formulation()
+    strategy = strategy or StartStrategy()
+    rng = np.random.default_rng(seed)
+    if initial_gains is None:
+        initial_gains = draw_gains(rng, formulation.gain_bounds)
+    # The start follows the low-passed data: the swing reference depends on the stance leg's
+    # velocity, so a start that follows the noise gives garbage references.
+    smooth = dataclasses.replace(trial, q=lowpass(trial.q, trial.sample_rate_hz,
+                                                  strategy.stage0_cutoff_hz))
+    guess = initial_guess(smooth, model, rng, strategy.state_perturbation_deg)
+    iterations = 0
+    if strategy.homotopy:
+        *guess, iterations = staged_start(trial, smooth, model, swing_path, initial_gains, guess,
+                                          formulation, strategy, backend)
+    problem = closed_loop_problem(trial, model, swing_path, formulation, *guess,
+                                  gain_guess=initial_gains)
+    return problem, initial_gains, iterations
