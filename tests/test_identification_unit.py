@@ -142,3 +142,23 @@ def test_named_residual_noise_selects_rows_by_name():
     assert float(value) == pytest.approx(0.0, abs=1e-12)
     with pytest.raises(ValueError, match="repeat"):
         LeastSquares.of([ResidualTerm("a", 1.0, x), ResidualTerm("a", 1.0, x)])
+
+
+def test_command_line_defaults_come_from_the_settings():
+    from pinid.cli import build_parser
+    from pinid.identification import Formulation
+    from pinid.synthetic import SyntheticSettings
+
+    parser = build_parser()
+    identify_args = parser.parse_args(["identify", "t.json", "-o", "r.json"])
+    assert identify_args.torque_knots == Formulation().torque_knot_interval
+    synth_args = parser.parse_args(["synth", "--participant", "F1", "-o", "t.json"])
+    settings = SyntheticSettings()
+    assert (synth_args.speed, synth_args.duration, synth_args.seed, synth_args.noise_deg,
+            synth_args.belt_std) == (settings.belt_speed_mps, settings.duration_s, settings.seed,
+                                     settings.noise_deg, settings.belt_std_mps)
+    from pinid.cli.identify import formulation_from_args
+
+    paper = formulation_from_args(parser.parse_args(
+        ["identify", "t.json", "--torque-knots", "1", "--no-contact-constraints", "-o", "r"]))
+    assert paper.torque_knot_interval == 1 and paper.contact_margin_bw is None
