@@ -12,14 +12,18 @@ import os
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
-from .bridge import ModelFunctions, build_functions
 from .contact import ContactParameters, contact_force
 from .conventions import CONTACT_FRAMES, COORDINATES, LEG_JOINTS
 from .errors import InputError
+from .kinematics import contact_point_kinematics
+
+if TYPE_CHECKING:
+    from .bridge import ModelFunctions
 
 NQ = len(COORDINATES)
 NU = len(LEG_JOINTS)
@@ -82,6 +86,8 @@ class GaitModel:
     def from_xml(cls, xml: str, contact: ContactParameters | None = None,
                  *, with_contact: bool = True, gravity: bool = True) -> GaitModel:
         """Build all Functions from URDF XML text."""
+        from .bridge import build_functions  # loads Pinocchio and the compiled bridge
+
         functions = build_functions(xml, MODEL_FRAMES)
         if tuple(functions.joint_names[-NQ:]) != COORDINATES:
             raise InputError("urdf", f"the model has joints {functions.joint_names}",
@@ -145,9 +151,8 @@ class GaitModel:
     def contact_kinematics(self) -> ca.Function:
         """(q, v) → (position 2 × 4, velocity 2 × 4) of the contact points, rows x, z (m, m/s)."""
         q, v, *_ = self._symbols
-        index = [self.functions.frame_index(f) for f in CONTACT_FRAMES]
-        positions = self.functions.frame_translation(q)[[0, 2], index]
-        velocities = ca.jtimes(positions, q, v)
+        positions, velocities = contact_point_kinematics(self.functions.frame_translation,
+                                                         self.functions.frame_index, q, v)
         return ca.Function("contact_kinematics", [q, v], [positions, velocities], ["q", "v"],
                            ["position", "velocity"])
 
