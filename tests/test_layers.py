@@ -15,7 +15,7 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("pinid.conventions", "pinid.errors", "pinid.io"),
+    ("pinid.conventions", "pinid.errors", "pinid.io", "pinid.settings", "pinid.limits"),
     ("pinid.anthropometry", "pinid.urdf"),
     ("pinid._bridge", "pinid.bridge", "pinid.model", "pinid.contact", "pinid.kinematics",
      "pinid.simulate"),
@@ -36,14 +36,7 @@ INDEPENDENT: dict[str, str] = {"pinid.slip": "pinid.errors pinid.io"}
 """Packages that stand apart from the gait pipeline: what they may import besides themselves
 (module prefixes, space-separated)."""
 
-KNOWN_VIOLATIONS: frozenset[tuple[str, str]] = frozenset({
-    # The swing path's gains live in controller.py, and the controller evaluates the path
-    # (a cycle); the redesign moves the shared part below both.
-    ("pinid.swing_path", "pinid.controller"),
-    # The closed loop takes joint bounds and gait events from periodic.py, where they were
-    # first needed; the redesign moves those helpers to a lower layer.
-    ("pinid.closed_loop", "pinid.periodic"),
-})
+KNOWN_VIOLATIONS: frozenset[tuple[str, str]] = frozenset()
 """Edges (importer, imported) that break the layering today and are being fixed. Empty this set
 as they go: the tests fail for any other violation, and for an entry that no longer occurs."""
 

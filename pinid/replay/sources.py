@@ -19,6 +19,7 @@ import numpy as np
 from ..anthropometry import Participant
 from ..conventions import CONTACT_FRAMES
 from ..errors import InputError
+from ..identification.result import RESULT_FORMAT, RESULT_VERSION
 from ..trial import FORMAT_NAME as TRIAL_FORMAT
 from ..trial import Trial, load_trial, trial_from_dict
 
@@ -26,9 +27,6 @@ if TYPE_CHECKING:
     from ..contact import ContactParameters
     from ..model import GaitModel
 
-RESULT_FORMAT = "pinid-identification-result"
-"""The ``format`` of :meth:`pinid.identification.IdentificationResult.save`'s files."""
-RESULT_VERSION = 1
 
 GRF_COLUMNS: tuple[str, ...] = tuple(
     f"F{axis}_{frame}" for frame in CONTACT_FRAMES for axis in ("x", "z"))
