@@ -1,4 +1,4 @@
-"""pinid.backends: NLP solvers behind one small interface (knows NLPs, never gait).
+"""backends: NLP solvers behind one small interface (knows NLPs, never gait).
 
 >>> from backends import get_backend
 >>> res = get_backend("ipopt", tol=1e-8).solve(nlp)
@@ -61,7 +61,7 @@ def get_backend(name_or_backend: str | Backend, **options) -> Backend:
 
 
 def _register_builtin():
-    from .sqp_osqp import SqpOsqpBackend
+    from .sqp import SqpOsqpBackend
 
     register_backend("sqp-osqp", SqpOsqpBackend)
 

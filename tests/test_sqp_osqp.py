@@ -1,12 +1,14 @@
 """sqp-osqp specifics: agreement with IPOPT on collocation, fixed OSQP patterns, options."""
 
+import gc
+
 import numpy as np
 import osqp
 import pytest
 
 from backends import Status, get_backend
 from backends import problems as P
-from backends.sqp_osqp import _MODELS, SqpOsqpBackend
+from backends.sqp import SqpOsqpBackend
 
 
 def _compare_cartpole(N):
@@ -58,13 +60,28 @@ def test_osqp_patterns_fixed_and_solver_persistent(monkeypatch):
     assert {k for k, _ in lengths} == {"P", "A"}
 
 
-def test_model_cached_per_nlp():
+def test_model_cache_per_backend_and_nlp():
+    """Each backend keeps the models of the NLPs it solved (built once, reused), apart from
+    other backends; a cached model gives the same iterates; an entry goes with its NLP."""
     nlp = P.hs071().nlp
-    b = get_backend("sqp-osqp")
-    b.solve(nlp)
-    models = dict(_MODELS[nlp])
-    b.solve(nlp)
-    assert dict(_MODELS[nlp]) == models
+    first, other = get_backend("sqp-osqp"), get_backend("sqp-osqp")
+    res1 = first.solve(nlp)
+    (model,) = first.model_cache.models(nlp).values()
+    res2 = first.solve(nlp)
+    (again,) = first.model_cache.models(nlp).values()
+    assert again is model  # reused, not rebuilt
+    assert other.model_cache.models(nlp) == {}
+    res3 = other.solve(nlp)
+    (own,) = other.model_cache.models(nlp).values()
+    assert own is not model
+    for res in (res2, res3):
+        assert res.iterations == res1.iterations
+        np.testing.assert_array_equal(res.x, res1.x)
+    SqpOsqpBackend(hessian="auto").solve(nlp)  # another instance's options: not in these
+    assert len(first.model_cache.models(nlp)) == 1
+    del nlp, model, again, own
+    gc.collect()
+    assert len(first.model_cache) == 0 and len(other.model_cache) == 0
 
 
 def test_gauss_newton_option():

@@ -1,0 +1,49 @@
+"""pinid's own SQP with OSQP subproblems (backend name ``"sqp-osqp"``).
+
+QP at iterate x with multipliers lam (CasADi sign convention, L = f + lam_g'g + lam_x'x):
+
+    min_d  1/2 d'P d + q'd   s.t.  lbg - g <= J d <= ubg - g,   lbx - x <= d <= ubx - x
+
+* Hessian (:mod:`.convexify`): exact Lagrangian Hessian H(x, lam_g), made convex *without
+  changing the QP solution* by a Finsler/augmented-Lagrangian term on the equality
+  constraints, P = H + delta I + mu (J_E'J_E + sum_fixed e_i e_i'), q = grad f - mu J_E' b_E.
+  mu is the smallest tried value for which a sparse LDL' (CasADi "ldl") shows P positive
+  definite; delta is an inertia-correcting regularisation that grows when no mu <= mu_max
+  works and shrinks after full steps.  Fallbacks/options: eigenvalue modification
+  ("abs"/"clip") on the connected blocks of the Hessian sparsity graph, or Gauss-Newton
+  (nlp.residuals).
+* QP (:mod:`.qp`): one persistent ``osqp.OSQP`` per QP kind per solve; P (upper-triangular
+  CSC) and A = [J; E] (E selects bounded variables) have fixed sparsity patterns with
+  structural zeros kept, so every ``update(Px=..., Ax=...)`` has the same lengths.  Primal
+  and dual warm starts, accuracy tightened with the KKT error, polishing near the end.
+* Direct KKT acceleration (:mod:`.kkt`; equality-constrained NLPs with bounds): the QP
+  restricted to a guessed active set is solved by one sparse LDU of its KKT matrix with
+  IPOPT-style inertia correction (P = H + delta I, convex on the active constraints' null
+  space); the answer is taken only if the QP's KKT conditions hold (every bound,
+  multiplier signs), else OSQP solves the QP as above.
+* Globalisation (:mod:`.globalisation`): l1 merit line search (Byrd-Nocedal-Waltz penalty
+  update) with a second-order correction.  Infeasible linearisations (:mod:`.restoration`):
+  composite step (Gauss-Newton normal step, optimality QP with bounds relaxed by its
+  residual), Levenberg-Marquardt restoration, local-infeasibility detection.  A step from a
+  failed QP is never taken.
+* Termination (:mod:`.termination`): IPOPT-like scaled KKT error <= tol with
+  constr_viol_tol, dual_inf_tol, compl_inf_tol; acceptable level (acceptable_tol for
+  acceptable_iter iterations) is reported as converged with a message saying so.
+
+Modules: :mod:`.options` (grouped options), :mod:`.model` (CasADi functions),
+:mod:`.sparsity` (fixed patterns), :mod:`.subproblem` (the QP of an iterate),
+:mod:`.loop` (the main loop), :mod:`.backend` (:class:`SqpOsqpBackend`).
+"""
+
+from .backend import SqpOsqpBackend
+from .options import (
+    GlobalisationOptions,
+    HessianOptions,
+    InfeasibilityOptions,
+    QPOptions,
+    SqpOptions,
+    TerminationOptions,
+)
+
+__all__ = ["SqpOsqpBackend", "SqpOptions", "TerminationOptions", "HessianOptions",
+           "GlobalisationOptions", "InfeasibilityOptions", "QPOptions"]

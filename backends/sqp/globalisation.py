@@ -1,0 +1,144 @@
+"""Globalisation: the l1 merit function phi = f + nu ||viol(g)||_1 with the Byrd-Nocedal-
+Waltz penalty update, backtracking line searches (with a second-order correction), the
+box trust region and the regularisation update after a step."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from .model import Model
+from .options import GlobalisationOptions, HessianOptions
+from .termination import violation
+
+__all__ = ["merit_penalty", "LineSearch", "merit_line_search", "restoration_line_search",
+           "drop_box", "update_trust_radius", "update_regularisation"]
+
+
+def merit_penalty(glob: GlobalisationOptions, model: Model, nu: float, f: float, sub,
+                  g_bounds, d, jd, y_g):
+    """Penalty nu large enough for the QP step d to descend (Byrd-Nocedal-Waltz), and the
+    merit's directional derivative and value at the iterate: (nu, dphi < 0, phi0).
+    ``sub``: the Subproblem solved; ``g_bounds``: (lbg, ubg)."""
+    lbg, ubg = g_bounds
+    n = model.n
+    lin1 = float(violation(sub.g + jd, lbg, ubg).sum())
+    P = sp.csc_matrix((sub.Px, model.layout.P_indices, model.layout.P_indptr), shape=(n, n))
+    dPd = float(d @ (P @ d) + d @ (sp.triu(P, 1) @ d))
+    if sub.mu_used:  # curvature of H itself, without the (solution-neutral) augmentation
+        dPd -= sub.mu_used * (float(jd[model.eq_rows] @ jd[model.eq_rows])
+                              + float(d[sub.dset] @ d[sub.dset]))
+    dPd = max(dPd, 0.0)
+    gd = float(sub.gf @ d)
+    nu = max(nu, 1.1 * float(np.abs(y_g).max(initial=0.0)))
+    red = sub.viol1 - lin1
+    if red > 0:
+        nu = max(nu, (gd + 0.5 * dPd) / (0.9 * red))
+    nu = min(nu, glob.nu_max)
+    dphi = gd - nu * red
+    phi0 = f + nu * sub.viol1
+    if dphi >= 0:
+        dphi = -1e-12 * max(1.0, abs(phi0))
+    return nu, dphi, phi0
+
+
+@dataclass
+class LineSearch:
+    """Outcome of the merit line search; ``soc``: the accepted second-order correction
+    (its QPResult and the constraint correction used), else None."""
+
+    accepted: bool
+    alpha: float
+    x: np.ndarray
+    soc: tuple | None = None
+
+
+def merit_line_search(glob: GlobalisationOptions, model: Model, box, g_bounds, x, d,
+                      nu: float, phi0: float, dphi: float,
+                      second_order: Callable | None) -> LineSearch:
+    """Backtracking on phi = f + nu ||viol(g)||_1 from x along d (x stays in ``box``
+    (lbx, ubx)); after a rejected full step, ``second_order(g(x+d))`` (if given) returns
+    (QPResult, correction) of a corrected step, tried once."""
+    lbx, ubx = box
+    lbg, ubg = g_bounds
+    n = model.n
+    small = float(np.abs(d).max(initial=0.0)) <= 1e-14 * (1 + np.abs(x).max(initial=0))
+    # IPOPT-like relaxation, scaled by the rounding noise of f and ||viol||_1 (sums of
+    # ~n terms), so that Newton steps near the solution are not refused for noise
+    roundoff = 10.0 * np.finfo(float).eps * max(1.0, abs(phi0)) * np.sqrt(max(n, 1))
+    alpha = 1.0
+    xt = x
+    while alpha >= glob.alpha_min:
+        xt = np.clip(x + alpha * d, lbx, ubx)
+        ft, gt = model.fg(xt)
+        if np.isfinite(ft) and np.isfinite(gt).all():
+            phit = ft + nu * float(violation(gt, lbg, ubg).sum())
+            if phit <= phi0 + glob.armijo * alpha * dphi + roundoff or small:
+                return LineSearch(True, alpha, xt)
+            if alpha == 1.0 and second_order is not None:
+                qs, corr = second_order(gt)
+                if qs.ok:
+                    xs = np.clip(x + qs.d, lbx, ubx)
+                    fs, gs = model.fg(xs)
+                    if np.isfinite(fs) and np.isfinite(gs).all():
+                        phis = fs + nu * float(violation(gs, lbg, ubg).sum())
+                        if phis <= phi0 + glob.armijo * dphi + roundoff:
+                            return LineSearch(True, alpha, xs, (qs, corr))
+        alpha *= glob.backtrack
+    return LineSearch(False, alpha, xt)
+
+
+def restoration_line_search(glob: GlobalisationOptions, model: Model, box, g_bounds, x,
+                            d_r, pred: float, dist2: float) -> LineSearch:
+    """Backtracking on 1/2 ||viol(g)||^2 (value 1/2 dist2 at x, predicted decrease pred)."""
+    lbx, ubx = box
+    lbg, ubg = g_bounds
+    alpha = 1.0
+    xt = x
+    while alpha >= glob.alpha_min:
+        xt = np.clip(x + alpha * d_r, lbx, ubx)
+        _, gt = model.fg(xt)
+        if np.isfinite(gt).all():
+            vt = violation(gt, lbg, ubg)
+            if 0.5 * float(vt @ vt) <= 0.5 * dist2 - glob.armijo * alpha * pred:
+                return LineSearch(True, alpha, xt)
+        alpha *= glob.backtrack
+    return LineSearch(False, alpha, xt)
+
+
+def drop_box(y_x, box_lo, box_up):
+    """Bound multipliers without those of trust-region faces (no bound of the NLP)."""
+    y_x = y_x.copy()
+    y_x[(box_up & (y_x > 0)) | (box_lo & (y_x < 0))] = 0.0
+    return y_x
+
+
+def update_trust_radius(glob: GlobalisationOptions, radius: float | None, x, xt,
+                        alpha: float) -> float | None:
+    """The accepted step length after a short step, doubled after a full step that
+    reached the box."""
+    if radius is None:
+        return None
+    dmax = float(np.abs(xt - x).max(initial=0.0))
+    if alpha >= 1.0:
+        if dmax >= 0.5 * radius:
+            radius = min(glob.trust_radius_max, 2.0 * radius)
+    elif alpha < 1.0:
+        radius = max(glob.trust_radius_min, dmax)
+    return radius
+
+
+def update_regularisation(hess: HessianOptions, fin, hnz, alpha: float,
+                          soc_used: bool) -> None:
+    """Finsler regularisation delta (``fin.delta``): shrink after full steps, grow after
+    short ones."""
+    sc = max(1.0, float(np.abs(hnz).max(initial=0.0)))
+    if alpha >= 1.0 and not (soc_used and hess.soc_keeps_delta):
+        fin.delta = fin.delta / hess.delta_decrease
+        if fin.delta < hess.delta_min * sc:
+            fin.delta = 0.0
+    elif alpha < 1.0 and hess.delta_on_short_step:
+        fin.delta = max(hess.delta_increase * fin.delta, hess.delta_first * sc)

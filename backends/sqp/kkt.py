@@ -1,0 +1,269 @@
+"""Direct KKT solve of the QP restricted to a guessed active set (an acceleration of the
+OSQP path for equality-constrained NLPs with bounds)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .qp import QPResult
+from .sparsity import csc_entries, union_pattern
+
+__all__ = ["DirectKKT"]
+
+
+class DirectKKT:
+    """Equality-constrained QP on a guessed active set, solved exactly by one sparse LDU of
+    the KKT matrix (SuperLU, symmetric order, no pivoting, iterative refinement); an
+    acceleration of the OSQP path, used only when its answer passes the QP's own KKT test
+    (stationarity, feasibility of every bound and inequality, multiplier signs) and the
+    inertia (signs of the pivots) shows the reduced Hessian positive definite.
+
+        [ H + delta I   J_a' ] [ d ]   [ -grad f ]
+        [ J_a        -eps I  ] [ y ] = [  b_a    ]
+
+    Variables on an active bound (fixed ones included) are eliminated (unit row, d_i =
+    target); inactive inequality rows get a unit (-1) diagonal and y_j = 0, so the pattern
+    and the expected inertia (n positive, m negative eigenvalues) never change.  delta is
+    IPOPT's inertia correction (grows x8 from the last value / 3 until the inertia is right).
+    """
+
+    def __init__(self, model):
+        n, m = model.n, model.m
+        self.model = model
+        self.n, self.m = n, m
+        N = n + m
+        hr = model.H_indices
+        hc = np.repeat(np.arange(n), np.diff(model.H_indptr))
+        jr = model.J_indices
+        jc = np.repeat(np.arange(n), np.diff(model.J_indptr))
+        self.h_r, self.h_c = hr, hc
+        self.j_r, self.j_c = jr, jc
+        self.g_r = self.g_c = None
+        if model.fun_gn is not None:
+            self.g_r, self.g_c = csc_entries(model.fun_gn.sparsity_out(0))
+        off = hr != hc
+        rows = [hr, hc[off], np.arange(N), n + jr, jc]
+        cols = [hc, hr[off], np.arange(N), jc, n + jr]
+        if self.g_r is not None:
+            goff = self.g_r != self.g_c
+            rows += [self.g_r, self.g_c[goff]]
+            cols += [self.g_c, self.g_r[goff]]
+        self.indptr, self.indices, pos = union_pattern(rows, cols, N)
+        self.nnz = self.indices.size
+
+        self.pos_h = pos(hr, hc)
+        self.pos_ht = pos(hc[off], hr[off])
+        self.h_off = off
+        self.pos_diag = pos(np.arange(N), np.arange(N))
+        self.pos_j = pos(n + jr, jc)
+        self.pos_jt = pos(jc, n + jr)
+        if self.g_r is not None:
+            self.pos_g = pos(self.g_r, self.g_c)
+            self.pos_gt = pos(self.g_c[goff], self.g_r[goff])
+            self.g_off = goff
+        self.delta_last = 0.0
+        self.delta_min = 1e-20
+        self.n_fact = 0
+        self._key = None
+
+    def _factor(self, Kx):
+        """LDU of the symmetric K without pivoting (symmetric minimum-degree order); the
+        signs of U's diagonal give the inertia (Sylvester).  Returns (lu, inertia ok)."""
+        N = self.n + self.m
+        K = sp.csc_matrix((Kx, self.indices, self.indptr), shape=(N, N))
+        self.n_fact += 1
+        try:
+            lu = spla.splu(K, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                           options={"SymmetricMode": True})
+        except RuntimeError:  # exactly singular
+            return None, False
+        if not np.array_equal(lu.perm_r, lu.perm_c):
+            return lu, False  # not a symmetric elimination: inertia unknown
+        du = lu.U.diagonal()
+        good = bool(np.isfinite(du).all() and np.count_nonzero(du < 0) == self.m
+                    and np.count_nonzero(du == 0) == 0)
+        return lu, good
+
+    def _hessian(self, hnz, gn: bool):
+        """(rows, cols, values, full-pattern positions, mirrored positions/mask)."""
+        if gn:
+            return self.g_r, self.g_c, hnz, self.pos_g, self.pos_gt, self.g_off
+        return self.h_r, self.h_c, hnz, self.pos_h, self.pos_ht, self.h_off
+
+    def _matrix(self, hnz, gn, jnz, delta, eps, elim, row_on):
+        n = self.n
+        hr, hc, hv, ph, pht, hoff = self._hessian(hnz, gn)
+        keep = ~(elim[hr] | elim[hc])
+        hv = np.where(keep, hv, 0.0)
+        dg = np.empty(n + self.m)
+        dg[:n] = np.where(elim, 1.0, delta)
+        dg[n:] = np.where(row_on, -eps, -1.0)
+        jv = np.where(~elim[self.j_c] & row_on[self.j_r], jnz, 0.0)
+        pos = np.concatenate([ph, pht, self.pos_diag, self.pos_j, self.pos_jt])
+        val = np.concatenate([hv, hv[hoff], dg, jv, jv])
+        return np.bincount(pos, weights=val, minlength=self.nnz)
+
+    def hmul(self, hnz, gn, v):
+        """(H v) with H given by its upper-triangle values."""
+        hr, hc, hv, *_ = self._hessian(hnz, gn)
+        out = np.bincount(hr, weights=hv * v[hc], minlength=self.n)
+        off = hr != hc
+        out += np.bincount(hc[off], weights=hv[off] * v[hr[off]], minlength=self.n)
+        return out
+
+    def _factor_corrected(self, hnz, gn, jnz, delta, eps, elim, row_on,
+                          max_delta_trials, delta_max):
+        """Factorise K with IPOPT's inertia correction: delta grows until the inertia is
+        right.  Returns (Kx, lu, delta), lu None if no delta <= delta_max works."""
+        if delta == 0.0 and self.delta_last > 0.0:
+            # IPOPT tries delta = 0 first; here the last correction was needed, and a
+            # zero-curvature variable makes the unpivoted LDL' singular at delta = 0
+            delta = max(self.delta_min, self.delta_last / 3.0)
+        first = delta == 0.0
+        for k in range(max_delta_trials):
+            key = (delta, elim.tobytes(), row_on.tobytes())
+            c = self._key
+            if c is not None and c[0] is hnz and c[1] is jnz and c[2] == key:
+                return c[3], c[4], delta  # factorised already (SOC)
+            Kx = self._matrix(hnz, gn, jnz, delta, eps, elim, row_on)
+            lu, good = self._factor(Kx)
+            self._key = (hnz, jnz, key, Kx, lu) if good else None
+            if good:
+                return Kx, lu, delta
+            if delta == 0.0:
+                delta = 1e-4 if self.delta_last == 0.0 else max(self.delta_min,
+                                                                 self.delta_last / 3)
+            else:
+                delta *= 100.0 if first and self.delta_last == 0.0 and k == 1 else 8.0
+            if delta > delta_max:
+                break
+        return None, None, delta
+
+    def _refined_solve(self, Kx, lu, rhs, eps, row_on, refine, tol):
+        """K z = rhs with the eps-free K by iterative refinement on the LDU of K."""
+        n, m = self.n, self.m
+        K0 = sp.csc_matrix((Kx, self.indices, self.indptr), shape=(n + m, n + m))
+        K0 = K0 + sp.diags(np.concatenate([np.zeros(n), np.where(row_on, eps, 0.0)]))
+        z = lu.solve(rhs)
+        last = np.inf
+        for _ in range(refine):  # (solves are cheap next to the factorisation)
+            res = rhs - K0 @ z
+            rn = float(np.abs(res).max(initial=0.0))
+            if not np.isfinite(rn) or rn <= tol or rn > 0.5 * last:
+                break
+            last = rn
+            z = z + lu.solve(res)
+        return z
+
+    def solve(self, hnz, gn, gf, jnz, lo_g, up_g, lo_x, up_x, act_x, act_g, *,
+              max_tries=4, max_delta_trials=12, delta_max=1e10, refine=50, rtol=1e-9,
+              delta0=0.0, mult_max=1e8):
+        """act_x / act_g: -1 lower active, +1 upper active, 0 inactive (equalities and fixed
+        variables are always active).  Returns (QPResult or None, delta, info str)."""
+        n, m = self.n, self.m
+        J = sp.csc_matrix((jnz, self.model.J_indices, self.model.J_indptr), shape=(m, n))
+        bounds = _Bounds(lo_g, up_g, lo_x, up_x)
+        act_x, act_g = bounds.initial_active_set(act_x, act_g)
+        gscale = max(1.0, float(np.abs(gf).max(initial=0.0)))
+        bscale = max(1.0, float(np.abs(np.concatenate(
+            [lo_g[bounds.eq_g], lo_x[bounds.fix_x]])).max(initial=0.0)))
+        t0 = time.perf_counter()
+        info = ""
+        delta = float(delta0)
+        eps = 1e-9
+        for _try in range(max_tries):
+            elim = act_x != 0
+            row_on = act_g != 0
+            t = np.where(act_x < 0, lo_x, np.where(act_x > 0, up_x, 0.0))
+            t = np.where(elim, t, 0.0)
+            b = np.where(act_g < 0, lo_g, np.where(act_g > 0, up_g, 0.0))
+            Kx, lu, delta = self._factor_corrected(hnz, gn, jnz, delta, eps, elim, row_on,
+                                                   max_delta_trials, delta_max)
+            if lu is None:
+                return None, delta, "inertia"
+            if delta > 0:
+                self.delta_last = delta
+            # ---- right-hand side and solve with iterative refinement (eps -> 0)
+            rx = -gf - (self.hmul(hnz, gn, t) + delta * t)
+            rx[elim] = t[elim]
+            rg = b - J @ t
+            rg[~row_on] = 0.0
+            z = self._refined_solve(Kx, lu, np.concatenate([rx, rg]), eps, row_on, refine,
+                                    1e-2 * rtol * min(gscale, bscale))
+            d = z[:n]
+            y_g = np.where(row_on, z[n:], 0.0)
+            if not np.isfinite(z).all():
+                return None, delta, "nan"
+            # ---- the QP's KKT conditions (un-eliminated, no eps)
+            grad = gf + self.hmul(hnz, gn, d) + delta * d + J.T @ y_g
+            y_x = np.where(elim, -grad, 0.0)
+            stat = float(np.abs(grad[~elim]).max(initial=0.0))
+            ftol, dtol = rtol * bscale * 10, rtol * gscale * 10
+            jd = J @ d
+            changes = bounds.corrections(act_x, act_g, d, jd, y_x, y_g, ftol, dtol)
+            feas = max(float(np.abs(jd - b)[row_on].max(initial=0.0)),
+                       float(np.abs(d - t)[elim].max(initial=0.0)))
+            drop_x, drop_g, add_lo, add_up, gadd_lo, gadd_up = changes
+            n_changes = int((drop_x | add_lo | add_up).sum() + (drop_g | gadd_lo | gadd_up).sum())
+            info = (f"try {_try}: stat {stat:.1e} feas {feas:.1e} delta {delta:.1e} "
+                    f"changes {n_changes}")
+            if n_changes == 0:
+                if stat > dtol or feas > ftol:
+                    return None, delta, "residual " + info
+                ymax = max(float(np.abs(y_g).max(initial=0.0)),
+                           float(np.abs(y_x).max(initial=0.0)))
+                if ymax > mult_max * gscale:  # nearly inconsistent linearisation: OSQP's
+                    return None, delta, f"multipliers {ymax:.1e} " + info  # infeasibility path
+                res = QPResult(True, "direct", d, y_g, y_x, 0, time.perf_counter() - t0,
+                               act_x=act_x.copy(), act_g=act_g.copy())
+                return res, delta, info
+            _apply_corrections(act_x, act_g, changes)
+        return None, delta, "active set " + info
+
+
+class _Bounds:
+    """The QP's bounds on J d (lo_g, up_g) and on d (lo_x, up_x), with the active-set tests."""
+
+    def __init__(self, lo_g, up_g, lo_x, up_x):
+        self.lo_g, self.up_g, self.lo_x, self.up_x = lo_g, up_g, lo_x, up_x
+        self.eq_g = lo_g == up_g
+        self.fix_x = lo_x == up_x
+
+    def initial_active_set(self, act_x, act_g):
+        """Equalities and fixed variables active; no side active whose bound is infinite."""
+        lo_g, up_g, lo_x, up_x = self.lo_g, self.up_g, self.lo_x, self.up_x
+        act_x = np.where(self.fix_x, -1, act_x).astype(np.int8)
+        act_g = np.where(self.eq_g, -1, act_g).astype(np.int8)
+        act_x[(act_x < 0) & ~np.isfinite(lo_x)] = 0
+        act_x[(act_x > 0) & ~np.isfinite(up_x)] = 0
+        act_g[(act_g < 0) & ~np.isfinite(lo_g) & ~self.eq_g] = 0
+        act_g[(act_g > 0) & ~np.isfinite(up_g)] = 0
+        return act_x, act_g
+
+    def corrections(self, act_x, act_g, d, jd, y_x, y_g, ftol, dtol):
+        """Masks (drop_x, drop_g, add_lo, add_up, gadd_lo, gadd_up): active sides whose
+        multiplier has the wrong sign, inactive sides that the step violates."""
+        fix_x, eq_g = self.fix_x, self.eq_g
+        bad_lo = (act_x < 0) & ~fix_x & (y_x > dtol)
+        bad_up = (act_x > 0) & ~fix_x & (y_x < -dtol)
+        gbad_lo = (act_g < 0) & ~eq_g & (y_g > dtol)
+        gbad_up = (act_g > 0) & ~eq_g & (y_g < -dtol)
+        add_lo = (act_x == 0) & (np.maximum(self.lo_x - d, 0.0) > ftol)
+        add_up = (act_x == 0) & (np.maximum(d - self.up_x, 0.0) > ftol)
+        gadd_lo = (act_g == 0) & (np.maximum(self.lo_g - jd, 0.0) > ftol)
+        gadd_up = (act_g == 0) & (np.maximum(jd - self.up_g, 0.0) > ftol)
+        return bad_lo | bad_up, gbad_lo | gbad_up, add_lo, add_up, gadd_lo, gadd_up
+
+
+def _apply_corrections(act_x, act_g, changes) -> None:
+    drop_x, drop_g, add_lo, add_up, gadd_lo, gadd_up = changes
+    act_x[drop_x] = 0
+    act_g[drop_g] = 0
+    act_x[add_lo] = -1
+    act_x[add_up] = 1
+    act_g[gadd_lo] = -1
+    act_g[gadd_up] = 1
