@@ -149,12 +149,12 @@ class QPOptions:
     defaults of :attr:`osqp_settings` (kept as a read-only mapping).
     """
 
-    qp_eps_max: float = 1e-3
-    qp_eps_min: float = 1e-6
-    qp_eps_factor: float = 1e-2
+    qp_eps_max: float = 1e-3  # loosest OSQP eps_abs/eps_rel (far from the solution)
+    qp_eps_min: float = 1e-6  # tightest OSQP eps_abs/eps_rel
+    qp_eps_factor: float = 1e-2  # OSQP eps per unit of the scaled KKT error
     polish_below: float = 1e-2  # OSQP polishing once the KKT error is below this
     qp_max_iter: int = 4000  # OSQP iterations per QP (one retry with 10x)
-    osqp: Mapping[str, Any] = field(default_factory=dict)
+    osqp: Mapping[str, Any] = field(default_factory=dict)  # OSQP settings (names as OSQP's)
     direct_qp: bool = True  # try the direct KKT solve first (equality-constrained NLPs)
     direct_max_tries: int = 4  # active-set corrections before OSQP takes over
 
