@@ -1,5 +1,6 @@
 """sqp-osqp specifics: agreement with IPOPT on collocation, fixed OSQP patterns, options."""
 
+import dataclasses
 import gc
 
 import numpy as np
@@ -8,7 +9,14 @@ import pytest
 
 from backends import Status, get_backend
 from backends import problems as P
-from backends.sqp import SqpOsqpBackend
+from backends.sqp import (
+    GlobalisationOptions,
+    HessianOptions,
+    QPOptions,
+    SqpOptions,
+    SqpOsqpBackend,
+    TerminationOptions,
+)
 
 
 def _compare_cartpole(N):
@@ -105,11 +113,36 @@ def test_convexification_modes(convexify):
     assert res.objective == pytest.approx(17.0140172891563, rel=1e-7)
 
 
+def test_options_flat_and_grouped():
+    """Flat keywords land in their group; the same options given grouped are equal."""
+    from pinid.benchmark import SQP_OPTIONS
+
+    flat = SqpOsqpBackend(max_iter=7.0, hessian="gn-exact", armijo=1e-3, osqp={"rho": 0.2})
+    opts = flat.options
+    assert opts.termination.max_iter == 7 and isinstance(opts.termination.max_iter, int)
+    assert opts.hessian.hessian == "gn-exact" and opts.globalisation.armijo == 1e-3
+    assert opts.qp.osqp_settings["rho"] == 0.2
+    assert opts.qp.osqp_settings["max_iter"] == opts.qp.qp_max_iter == 4000
+    grouped = SqpOptions(termination=TerminationOptions(max_iter=7),
+                         hessian=HessianOptions(hessian="gn-exact"),
+                         globalisation=GlobalisationOptions(armijo=1e-3),
+                         qp=QPOptions(osqp={"rho": 0.2}))
+    assert SqpOsqpBackend(grouped).options == opts
+    assert SqpOsqpBackend(grouped, max_iter=9).options.termination.max_iter == 9
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        opts.termination.tol = 1.0
+    with pytest.raises(TypeError, match="armijoo"):
+        SqpOsqpBackend(armijoo=1e-3)
+    assert SqpOsqpBackend(**SQP_OPTIONS).options.qp.polish_below == SQP_OPTIONS["polish_below"]
+
+
 def test_bad_options():
     with pytest.raises(ValueError):
         SqpOsqpBackend(hessian="bfgs")
     with pytest.raises(ValueError):
         SqpOsqpBackend(convexify="magic")
+    with pytest.raises(ValueError, match="dual_step"):
+        SqpOsqpBackend(dual_step="half")
 
 
 def test_qp_iteration_limit_is_not_infeasible():
