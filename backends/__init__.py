@@ -60,10 +60,11 @@ def get_backend(name_or_backend: str | Backend, **options) -> Backend:
     return _REGISTRY[key](**options)
 
 
-def _register_builtin():
+def _sqp_osqp(**options) -> Backend:
+    # Imported on first use: OSQP and scipy.sparse cost about a second to import.
     from .sqp import SqpOsqpBackend
 
-    register_backend("sqp-osqp", SqpOsqpBackend)
+    return SqpOsqpBackend(**options)
 
 
-_register_builtin()
+register_backend("sqp-osqp", _sqp_osqp)
