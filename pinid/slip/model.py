@@ -172,6 +172,70 @@ def _event(fun, direction, terminal=True):
     return fun
 
 
+def _single_support(foot_x: float, k: float):
+    """Right-hand side of single support on a leg whose foot is at ``foot_x``."""
+
+    def rhs(t, s):
+        dx = s[0] - foot_x
+        yy = s[1]
+        ll = math.sqrt(dx * dx + yy * yy)
+        f = k * (1.0 / ll - 1.0)
+        return [s[2], s[3], f * dx, f * yy - 1.0]
+
+    return rhs
+
+
+def _double_support(foot1_x: float, foot2_x: float, k1: float, k2: float):
+    """Right-hand side of double support on feet at ``foot1_x`` and ``foot2_x``."""
+
+    def rhs(t, s):
+        yy = s[1]
+        dx1 = s[0] - foot1_x
+        dx2 = s[0] - foot2_x
+        l1 = math.sqrt(dx1 * dx1 + yy * yy)
+        l2 = math.sqrt(dx2 * dx2 + yy * yy)
+        f1 = k1 * (1.0 / l1 - 1.0)
+        f2 = k2 * (1.0 / l2 - 1.0)
+        return [s[2], s[3], f1 * dx1 + f2 * dx2, (f1 + f2) * yy - 1.0]
+
+    return rhs
+
+
+def _leg_extension(foot_x: float):
+    """Event function: leg length minus rest length (zero at liftoff)."""
+    return lambda t, s: math.sqrt((s[0] - foot_x) ** 2 + s[1] ** 2) - 1.0
+
+
+class _PhaseRunner:
+    """Integrates the phases of one step, recording the trajectory when asked."""
+
+    def __init__(self, rtol: float, atol: float, max_phase_time: float, trajectory: bool):
+        self.rtol, self.atol, self.max_phase_time = rtol, atol, max_phase_time
+        self.trajectory = trajectory
+        self.t: list[np.ndarray] = []
+        self.state: list[np.ndarray] = []
+
+    def run(self, rhs, s0, t0, events):
+        """(index of the first event that fired or None, its time, the state then)."""
+        sol = solve_ivp(rhs, (t0, t0 + self.max_phase_time), s0, method="DOP853",
+                        rtol=self.rtol, atol=self.atol, events=events)
+        if self.trajectory:
+            self.t.append(sol.t)
+            self.state.append(sol.y)
+        for i, te in enumerate(sol.t_events):
+            if len(te):
+                return i, te[0], sol.y_events[i][0]
+        return None, sol.t[-1], sol.y[:, -1]
+
+    def recorded(self):
+        if not self.trajectory or not self.t:
+            return None
+        return {"t": np.concatenate(self.t), "state": np.concatenate(self.state, axis=1)}
+
+    def fail(self, reason: str, t: float) -> StepResult:
+        return StepResult(False, None, reason, t, trajectory=self.recorded())
+
+
 def step(
     Q,
     k_stance: float,
@@ -200,92 +264,41 @@ def step(
     y_td = math.sin(a)
     if y0 < y_td:
         return StepResult(False, None, "touchdown_impossible", 0.0)
-
-    def ss(xf, k):
-        def rhs(t, s):
-            dx = s[0] - xf
-            yy = s[1]
-            ll = math.sqrt(dx * dx + yy * yy)
-            f = k * (1.0 / ll - 1.0)
-            return [s[2], s[3], f * dx, f * yy - 1.0]
-
-        return rhs
-
-    def ds(xf1, xf2):
-        def rhs(t, s):
-            yy = s[1]
-            dx1 = s[0] - xf1
-            dx2 = s[0] - xf2
-            l1 = math.sqrt(dx1 * dx1 + yy * yy)
-            l2 = math.sqrt(dx2 * dx2 + yy * yy)
-            f1 = k1 * (1.0 / l1 - 1.0)
-            f2 = k2 * (1.0 / l2 - 1.0)
-            return [s[2], s[3], f1 * dx1 + f2 * dx2, (f1 + f2) * yy - 1.0]
-
-        return rhs
-
-    def leg_len(xf):
-        return lambda t, s: math.sqrt((s[0] - xf) ** 2 + s[1] ** 2) - 1.0
-
     ev_rev = _event(lambda t, s: s[2], -1)
     ev_gnd = _event(lambda t, s: s[1] - y_ground, -1)
-
-    traj_t, traj_s = [], []
-
-    def run(rhs, s0, t0, events):
-        sol = solve_ivp(
-            rhs,
-            (t0, t0 + max_phase_time),
-            s0,
-            method="DOP853",
-            rtol=rtol,
-            atol=atol,
-            events=events,
-        )
-        if trajectory:
-            traj_t.append(sol.t)
-            traj_s.append(sol.y)
-        for i, te in enumerate(sol.t_events):
-            if len(te):
-                return i, te[0], sol.y_events[i][0]
-        return None, sol.t[-1], sol.y[:, -1]
-
-    def fail(reason, t):
-        return StepResult(False, None, reason, t, trajectory=_traj() if trajectory else None)
-
-    def _traj():
-        if not traj_t:
-            return None
-        return {"t": np.concatenate(traj_t), "state": np.concatenate(traj_s, axis=1)}
+    runner = _PhaseRunner(rtol, atol, max_phase_time, trajectory)
 
     # phase 1: single support on the stance leg (foot at 0)
     ev_td = _event(lambda t, s: s[1] - y_td, -1)
-    ev_fl1 = _event(leg_len(0.0), 1)
-    i, t1, s1 = run(ss(0.0, k1), [0.0, y0, xd0, yd0], 0.0, [ev_td, ev_fl1, ev_rev, ev_gnd])
+    ev_fl1 = _event(_leg_extension(0.0), 1)
+    i, t1, s1 = runner.run(_single_support(0.0, k1), [0.0, y0, xd0, yd0], 0.0,
+                           [ev_td, ev_fl1, ev_rev, ev_gnd])
     if i is None:
-        return fail("timeout", t1)
+        return runner.fail("timeout", t1)
     if i != 0:
-        return fail(("flight", "reversal", "ground")[i - 1], t1)
+        return runner.fail(("flight", "reversal", "ground")[i - 1], t1)
     xf2 = s1[0] + math.cos(a)
 
     # phase 2: double support
-    ev_lo = _event(leg_len(0.0), 1)
-    ev_lo2 = _event(leg_len(xf2), 1)
+    ev_lo = _event(_leg_extension(0.0), 1)
+    ev_lo2 = _event(_leg_extension(xf2), 1)
     ev_over = _event(lambda t, s: s[0] - xf2, 1)
-    i, t2, s2 = run(ds(0.0, xf2), s1, t1, [ev_lo, ev_lo2, ev_over, ev_rev, ev_gnd])
+    i, t2, s2 = runner.run(_double_support(0.0, xf2, k1, k2), s1, t1,
+                           [ev_lo, ev_lo2, ev_over, ev_rev, ev_gnd])
     if i is None:
-        return fail("timeout", t2)
+        return runner.fail("timeout", t2)
     if i != 0:
-        return fail(("leading_liftoff", "vlo_in_double_support", "reversal", "ground")[i - 1], t2)
+        reasons = ("leading_liftoff", "vlo_in_double_support", "reversal", "ground")
+        return runner.fail(reasons[i - 1], t2)
 
     # phase 3: single support on the new leg until VLO over it
     ev_vlo = _event(lambda t, s: s[0] - xf2, 1)
-    ev_fl2 = _event(leg_len(xf2), 1)
-    i, t3, s3 = run(ss(xf2, k2), s2, t2, [ev_vlo, ev_fl2, ev_rev, ev_gnd])
+    ev_fl2 = _event(_leg_extension(xf2), 1)
+    i, t3, s3 = runner.run(_single_support(xf2, k2), s2, t2, [ev_vlo, ev_fl2, ev_rev, ev_gnd])
     if i is None:
-        return fail("timeout", t3)
+        return runner.fail("timeout", t3)
     if i != 0:
-        return fail(("flight", "reversal", "ground")[i - 1], t3)
+        return runner.fail(("flight", "reversal", "ground")[i - 1], t3)
     Qn = np.array([s3[2], s3[1], s3[3]])
     return StepResult(
         True,
@@ -295,7 +308,7 @@ def step(
         t_touchdown=t1,
         t_liftoff=t2,
         step_length=xf2,
-        trajectory=_traj() if trajectory else None,
+        trajectory=runner.recorded(),
     )
 
 
