@@ -7,6 +7,8 @@ own frame at its proximal joint with the model standing upright (x forward, z up
 from __future__ import annotations
 
 import math
+import unicodedata
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from .errors import ParticipantError, check_number
@@ -29,6 +31,28 @@ LENGTH_PLAUSIBLE_RATIO = (0.6, 1.6)
 """Accepted measured length as a ratio of the Winter length predicted from height."""
 
 SEGMENTS: tuple[str, ...] = ("trunk", "thigh", "shank", "foot")
+SEXES: tuple[str, ...] = ("female", "male", "unspecified")
+NAME_MAX_CHARS = 100
+
+
+def check_name(field: str, name: object, error: type[ParticipantError] = ParticipantError) -> str:
+    """``name`` if it is a printable, non-empty string of at most 100 characters.
+
+    Names are data (the URDF's robot name, labels), never file names; control characters and
+    surrogates would make the URDF invalid XML.
+    """
+    expected = f"a non-empty printable string of at most {NAME_MAX_CHARS} characters"
+    if not isinstance(name, str):
+        raise error(field, f"{type(name).__name__} is not a string", expected)
+    if not name.strip():
+        raise error(field, f"{name!r} is empty", expected)
+    if len(name) > NAME_MAX_CHARS:
+        raise error(field, f"has {len(name)} characters", expected)
+    bad = next((c for c in name if unicodedata.category(c) in ("Cc", "Cs")
+                or c in "\ufffe\uffff"), None)
+    if bad is not None:
+        raise error(field, f"holds the control character {bad!r}", expected)
+    return name
 
 
 @dataclass(frozen=True)
@@ -51,13 +75,15 @@ class Participant:
         mass = check_number("mass_kg", self.mass_kg, *MASS_RANGE_KG, "kg", ParticipantError)
         object.__setattr__(self, "height_m", height)
         object.__setattr__(self, "mass_kg", mass)
-        if not isinstance(self.name, str) or not self.name.strip():
-            raise ParticipantError("name", f"{self.name!r} is empty", "a non-empty string")
-        if self.sex not in ("female", "male", "unspecified"):
-            raise ParticipantError("sex", f"{self.sex!r} is unknown", "female, male, unspecified")
+        check_name("name", self.name)
+        if not isinstance(self.sex, str) or self.sex not in SEXES:
+            raise ParticipantError("sex", f"{self.sex!r} is unknown", ", ".join(SEXES))
+        if not isinstance(self.segment_lengths_m, Mapping):
+            raise ParticipantError("segment_lengths_m", f"{type(self.segment_lengths_m).__name__}"
+                                   " is not an object", "segment names and lengths (m)")
         lengths = {}
         for segment, value in dict(self.segment_lengths_m).items():
-            if segment not in SEGMENTS:
+            if not isinstance(segment, str) or segment not in SEGMENTS:
                 raise ParticipantError(
                     "segment_lengths_m", f"unknown segment {segment!r}", ", ".join(SEGMENTS)
                 )
@@ -84,9 +110,10 @@ class Participant:
         if unknown:
             raise ParticipantError("participant", f"has unknown fields {sorted(unknown)}",
                                    "height_m, mass_kg, name, sex, segment_lengths_m")
+        lengths = data.get("segment_lengths_m")
         return cls(height_m=data.get("height_m"), mass_kg=data.get("mass_kg"),
                    name=data.get("name", "participant"), sex=data.get("sex", "unspecified"),
-                   segment_lengths_m=data.get("segment_lengths_m") or {})
+                   segment_lengths_m={} if lengths is None else lengths)
 
     def segment_length_m(self, segment: str) -> float:
         """Length of ``segment`` (measured if given, else Winter fraction of height)."""

@@ -31,15 +31,20 @@ Functions of :class:`ModelFunctions` (inputs -> outputs, shapes):
 
 from __future__ import annotations
 
+import math
 import os
+import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import casadi as ca
+import numpy as np
 import pinocchio  # noqa: F401  (loads libpinocchio_* before the extension)
 
 from pinid import _bridge
+
+from .errors import PinidError
+from .io.paths import read_input_text
 
 __all__ = [
     "FUNCTION_NAMES",
@@ -67,7 +72,7 @@ FUNCTION_NAMES = (
 )
 
 
-class BridgeError(Exception):
+class BridgeError(PinidError):
     """Base class of the errors raised by the bridge for bad input."""
 
 
@@ -122,18 +127,66 @@ def _urdf_xml(urdf: str | os.PathLike) -> str:
     """The URDF text of a path or of an XML string."""
     if isinstance(urdf, str) and urdf.lstrip().startswith("<"):
         return urdf
-    path = Path(urdf)
+    if not isinstance(urdf, str | os.PathLike):
+        raise URDFError(f"urdf: {type(urdf).__name__} is neither a path nor URDF text")
     try:
-        return path.read_text()
-    except OSError as e:
-        raise URDFError(f"cannot read URDF file {str(path)!r}: {e.strerror or e}") from None
+        return read_input_text(urdf, "urdf")
+    except PinidError as error:
+        raise URDFError(str(error)) from None
+
+
+def _floats(element: ET.Element, attribute: str, count: int, where: str) -> list[float]:
+    text = element.get(attribute, "0 0 0" if attribute == "xyz" else "")
+    try:
+        values = [float(v) for v in text.split()]
+    except ValueError:
+        values = []
+    if len(values) != count or not all(math.isfinite(v) for v in values):
+        raise URDFError(f"urdf: {where} {attribute}={text!r} is not {count} finite numbers")
+    return values
+
+
+def check_inertials(xml: str) -> None:
+    """Raise :class:`URDFError` unless every ``<inertial>`` is physical.
+
+    Pinocchio loads NaN and negative masses and non-positive-semidefinite inertias without a
+    word, and the dynamics then hold NaN or accelerate the wrong way; so each link's mass must
+    be finite and non-negative, its origin finite and its inertia matrix finite, symmetric by
+    construction and positive semidefinite.
+    """
+    try:
+        robot = ET.fromstring(xml)
+    except ET.ParseError as error:
+        raise URDFError(f"urdf: is not valid XML ({error})") from None
+    for link in robot.iter("link"):
+        where = f"link {link.get('name')!r}"
+        for inertial in link.findall("inertial"):
+            mass = inertial.find("mass")
+            if mass is None:
+                raise URDFError(f"urdf: {where} has an inertial without a mass")
+            (value,) = _floats(mass, "value", 1, f"{where} mass")
+            if value < 0:
+                raise URDFError(f"urdf: {where} mass {value:g} kg is negative")
+            origin = inertial.find("origin")
+            if origin is not None:
+                _floats(origin, "xyz", 3, f"{where} inertial origin")
+            inertia = inertial.find("inertia")
+            if inertia is None:
+                continue
+            names = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+            ixx, ixy, ixz, iyy, iyz, izz = (_floats(inertia, n, 1, f"{where} inertia")[0]
+                                            for n in names)
+            matrix = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+            if np.linalg.eigvalsh(matrix).min() < -1e-12 * max(1.0, np.abs(matrix).max()):
+                raise URDFError(f"urdf: {where} inertia is not positive semidefinite")
 
 
 def _info(xml: str) -> dict:
+    check_inertials(xml)
     try:
         return _bridge.model_info(xml)
     except (ValueError, RuntimeError) as e:
-        raise URDFError(str(e)) from None
+        raise URDFError(f"urdf: {e}") from None
 
 
 def model_info(urdf: str | os.PathLike) -> dict:

@@ -31,9 +31,24 @@ GAIN_BOUNDS: dict[str, tuple[float, float]] = {
 """Bounds of the reference code (DESIGN.md), the identification's defaults."""
 
 
+GAIN_LIMITS: dict[str, tuple[float, float]] = {
+    "P1": (-10.0, 10.0), "P2": (-10.0, 10.0),
+    "Kp_hip": (0.0, 20000.0), "Kd_hip": (0.0, 4000.0),
+    "Kp_knee": (0.0, 20000.0), "Kd_knee": (0.0, 4000.0),
+}
+"""What a :class:`Gains` may hold: P1, P2 (–) within twice the identification's bounds; PD gains
+positive (a negative stiffness or damping pushes the leg away from its reference) and at most
+four times their bounds' upper ends (20 kN m/rad holds 300 N m, a strong hip's torque, at
+0.9° of error)."""
+
+
 @dataclass(frozen=True)
 class Gains:
-    """Gains: foot placement P1, P2 (–), swing hip/knee PD (N m/rad, N m s/rad)."""
+    """Gains: foot placement P1, P2 (–), swing hip/knee PD (N m/rad, N m s/rad).
+
+    Raises :class:`~pinid.errors.InputError` naming the gain if one is not a finite number
+    within :data:`GAIN_LIMITS` (PD gains strictly positive).
+    """
 
     P1: float = 0.7
     P2: float = 0.85
@@ -44,8 +59,13 @@ class Gains:
 
     def __post_init__(self) -> None:
         for name in GAIN_NAMES:
-            object.__setattr__(self, name, check_number(
-                f"gains.{name}", getattr(self, name), -1e6, 1e6, GAIN_UNITS[name]))
+            low, high = GAIN_LIMITS[name]
+            value = check_number(f"gains.{name}", getattr(self, name), low, high,
+                                 GAIN_UNITS[name])
+            if name.startswith("K") and value <= 0:
+                raise InputError(f"gains.{name}", f"{value:g} is not positive",
+                                 f"0 < {name} <= {high:g} {GAIN_UNITS[name]}")
+            object.__setattr__(self, name, value)
 
     def to_array(self) -> np.ndarray:
         return np.array([getattr(self, n) for n in GAIN_NAMES])
@@ -55,14 +75,25 @@ class Gains:
 
     @classmethod
     def from_array(cls, values) -> Gains:
+        values = np.asarray(values, float).ravel()
+        if values.shape != (len(GAIN_NAMES),):
+            raise InputError("gains", f"has {values.size} values", ", ".join(GAIN_NAMES))
         return cls(*map(float, values))
 
     @classmethod
     def from_dict(cls, values: dict) -> Gains:
+        """Gains from ``{"P1": ..., ...}``; missing or unknown names are errors."""
+        if not isinstance(values, dict):
+            raise InputError("gains", f"{type(values).__name__} is not an object",
+                             ", ".join(GAIN_NAMES))
         missing = [n for n in GAIN_NAMES if n not in values]
         if missing:
             raise InputError("gains", f"missing {', '.join(missing)}", ", ".join(GAIN_NAMES))
-        return cls(**{n: float(values[n]) for n in GAIN_NAMES})
+        unknown = sorted(str(n) for n in values if n not in GAIN_NAMES)
+        if unknown:
+            raise InputError("gains", f"unknown names {', '.join(unknown)}",
+                             ", ".join(GAIN_NAMES))
+        return cls(**{n: values[n] for n in GAIN_NAMES})
 
 
 def _index(name: str) -> int:

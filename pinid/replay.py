@@ -32,7 +32,6 @@ also understands a URL fragment ``#t=SECONDS``: open ``replay.html#t=2.5`` to st
 from __future__ import annotations
 
 import atexit
-import json
 import math
 import os
 import signal
@@ -53,6 +52,7 @@ from .anthropometry import Participant
 from .conventions import CONTACT_FRAMES, GRAVITY_MPS2
 from .errors import InputError, PinidError
 from .io.atomic import write_text_atomic
+from .io.jsonfile import read_json
 from .urdf import urdf_string
 
 with warnings.catch_warnings():  # pyzmq >= 27 warns on import through meshcat
@@ -272,13 +272,7 @@ def load_replay_source(source: Any, base_dir: str | os.PathLike | None = None) -
         raise InputError("source", f"{type(source).__name__} cannot be replayed",
                          "a trial or result file, a Trial or a result dict")
     path = Path(source)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError("path", f"{path} does not exist", "a trial or result file") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-        raise InputError("path", f"{path} is not a JSON file",
-                         f'a "{TRIAL_FORMAT}" or "{RESULT_FORMAT}" file') from None
+    data = read_json(path, "path")  # a regular file (never blocks on a pipe), strict JSON
     kind = data.get("format") if isinstance(data, dict) else None
     if kind == RESULT_FORMAT:
         return _source_from_result(data, path.parent, path.stem)

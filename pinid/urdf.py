@@ -15,9 +15,10 @@ import xml.etree.ElementTree as ET
 from collections.abc import Iterable
 from pathlib import Path
 
-from .anthropometry import TABLE1, Participant
+from .anthropometry import TABLE1, Participant, check_name
 from .conventions import JOINT_AXIS_Y, PELVIS_FRAME, SIDES
 from .io.atomic import write_text_atomic
+from .io.paths import check_output_file, check_output_folder
 
 # Physiological joint ranges (rad) and effort limits (N m, the identification's torque bound).
 JOINT_LIMITS_RAD: dict[str, tuple[float, float]] = {
@@ -90,6 +91,7 @@ def _joint(robot, name, kind, parent, child, xyz=(0.0, 0.0, 0.0), axis=None, lim
 
 def urdf_element(participant: Participant) -> ET.Element:
     """The ``<robot>`` element of a participant's gait model."""
+    check_name("name", participant.name)  # XML cannot hold control characters
     height = participant.height_m
     segments = participant.segments()
     foot = participant.foot_geometry()
@@ -166,9 +168,11 @@ def urdf_string(participant: Participant) -> str:
 
 def write_urdf(participant: Participant, path: str | os.PathLike) -> Path:
     """Write the participant's URDF to ``path`` atomically and return the path."""
+    path = check_output_file(path, "path")
     return write_text_atomic(path, urdf_string(participant))
 
 
 def write_table1_urdfs(out_dir: str | os.PathLike) -> list[Path]:
     """Write ``<name>.urdf`` for the nine Table-1 participants into ``out_dir``."""
+    check_output_folder(out_dir, "out_dir")
     return [write_urdf(p, Path(out_dir) / f"{name}.urdf") for name, p in TABLE1.items()]

@@ -295,5 +295,5 @@ def test_bad_urdf(bad):
 
 
 def test_missing_file(tmp_path):
-    with pytest.raises(bridge.URDFError, match="cannot read"):
+    with pytest.raises(bridge.URDFError, match="does not exist"):
         bridge.build_functions(tmp_path / "nope.urdf")

@@ -93,7 +93,9 @@ def run_demo(out_dir: Path) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
-    run_demo(Path(args.out_dir))
+    from ..io.paths import check_output_folder
+
+    run_demo(check_output_folder(args.out_dir, "--out-dir"))
     return 0
 
 

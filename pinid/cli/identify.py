@@ -3,15 +3,22 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 
 def run(args: argparse.Namespace) -> int:
     from ..identification import IdentificationSettings, format_identification, identify
+    from ..io.paths import check_output_file
     from ..trial import load_trial
+    from .checks import check_count, check_seed, check_workers
 
+    output = check_output_file(args.output, "-o", inputs=[args.trial])
+    check_count("--starts", args.starts, 1, 10000)
+    check_seed(args.seed)
+    check_workers(args.workers)
+    check_count("--torque-knots", args.torque_knots, 1, 1000)
     trial = load_trial(args.trial)
-    output = Path(args.output)
     settings = IdentificationSettings(
         torque_knot_interval=args.torque_knots,
         contact_margin_bw=None if args.no_contact_constraints else 0.0)
@@ -22,6 +29,9 @@ def run(args: argparse.Namespace) -> int:
     result.save(output)
     print(format_identification(result))
     print(f"wrote {output}")
+    if result.best is None:
+        print(f"pinid: no start converged; {output} holds every start's status", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -7,14 +7,18 @@ from pathlib import Path
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..errors import UsageError, check_number
     from ..io.atomic import write_text_atomic
+    from ..io.paths import check_input_file, check_output_file
     from ..replay import replay_html_text, serve
 
-    path = Path(args.source)
+    path = check_input_file(args.source, "RESULT_OR_TRIAL")
+    check_number("--speed", args.speed, 0.01, 100.0, "× real time", UsageError)
     html = args.html
     if html is None and not args.serve:
         html = path.with_suffix(".replay.html")
     if html is not None:
+        html = check_output_file(html, "--html", inputs=[path])
         html_text, info = replay_html_text(path, speed=args.speed)
         out = write_text_atomic(html, html_text)
         arrows = f"GRF arrows from {info.grf}" if info.grf else "no GRF stored: arrows omitted"

@@ -6,14 +6,24 @@ import argparse
 import time
 from pathlib import Path
 
+MIN_BOOTSTRAP = 20
+"""Fewest bootstrap resamples: the 95 % interval's ends are the 2.5th and 97.5th percentiles,
+which need at least 20 resamples to differ from the extremes."""
+
 
 def _cmd_synth(ns) -> int:
+    from ..io.paths import check_output_file
     from ..slip.synth import SynthConfig, synthesize
+    from .checks import check_seed, check_workers
 
+    output = check_output_file(ns.output, "-o")  # before the subjects walk
+    check_seed(ns.seed)
+    check_workers(ns.workers)
     cfg = SynthConfig(subjects=ns.subjects, steps=ns.steps, seed=ns.seed)
+    cfg.validate()
     t = time.perf_counter()
     data = synthesize(cfg, progress=not ns.quiet, workers=ns.workers)
-    path = data.save(ns.output)
+    path = data.save(output)
     if not ns.quiet:
         print(f"wrote {path}: {data.n_subjects} subjects, {data.z_minus.shape[0]} step pairs "
               f"({int(data.test.sum())} held out) in {time.perf_counter() - t:.1f} s")
@@ -21,15 +31,20 @@ def _cmd_synth(ns) -> int:
 
 
 def _cmd_identify(ns) -> int:
+    from ..io.paths import check_output_folder
     from ..slip.pipeline import run_study
     from ..slip.report import write_report
     from ..slip.synth import SynthData
+    from .checks import check_count, check_workers
 
+    output = check_output_folder(ns.output, "-o")  # before the study runs
+    check_count("--bootstrap", ns.bootstrap, MIN_BOOTSTRAP, 1_000_000)
+    check_workers(ns.workers)
     data = SynthData.load(ns.data)
     t = time.perf_counter()
     study = run_study(data, workers=ns.workers, progress=not ns.quiet,
                       n_bootstrap=ns.bootstrap)
-    paths = write_report(study, ns.output)
+    paths = write_report(study, output)
     if not ns.quiet:
         print(_summary_text(study, time.perf_counter() - t, paths["report"]))
     return 0

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from .participant import add_participant_arguments, participant_from_args
 
@@ -14,18 +13,22 @@ GAIN_FLAGS = (("P1", "p1", "-"), ("P2", "p2", "-"), ("Kp_hip", "kp_hip", "N m/ra
 
 def run(args: argparse.Namespace) -> int:
     from ..controller import Gains
+    from ..io.paths import check_output_file
     from ..model import GaitModel
     from ..synthetic import TRUE_GAINS, make_synthetic_trial
     from ..trial import save_trial
+    from .checks import check_seed
 
+    output = check_output_file(args.output, "-o")  # before minutes of solving
+    check_seed(args.seed)
     participant = participant_from_args(args)
     truth = TRUE_GAINS.to_dict()
     for name, flag, _ in GAIN_FLAGS:
         if getattr(args, flag) is not None:
             truth[name] = getattr(args, flag)
-    output = Path(args.output)
+    gains = Gains(**truth)
     model = GaitModel.from_participant(participant)
-    made = make_synthetic_trial(model, participant, args.speed, args.duration, Gains(**truth),
+    made = make_synthetic_trial(model, participant, args.speed, args.duration, gains,
                                 noise_deg=args.noise_deg, belt_std_mps=args.belt_std,
                                 seed=args.seed, backend=args.backend, progress=True)
     save_trial(made.trial, output)

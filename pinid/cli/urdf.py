@@ -4,22 +4,34 @@ from __future__ import annotations
 
 import argparse
 
-from ..errors import PinidError
-from .participant import add_participant_arguments, participant_from_args
+from ..errors import UsageError
+from .participant import add_participant_arguments, given_participant_options, participant_from_args
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..io.paths import check_output_file, check_output_folder
     from ..urdf import write_table1_urdfs, write_urdf
 
     if args.table1:
-        if not args.out_dir:
-            raise PinidError("--table1 needs --out-dir DIR")
+        if args.output is not None:
+            raise UsageError("-o", "cannot be combined with --table1",
+                             "-o FILE for one participant, or --table1 --out-dir DIR")
+        given = given_participant_options(args)
+        if given:
+            raise UsageError("--table1", f"takes no participant options ({', '.join(given)})",
+                             "--table1 --out-dir DIR")
+        if args.out_dir is None:
+            raise UsageError("--out-dir", "is missing", "--table1 --out-dir DIR")
+        check_output_folder(args.out_dir, "--out-dir")
         for path in write_table1_urdfs(args.out_dir):
             print(path)
         return 0
-    if not args.output:
-        raise PinidError("give -o FILE (or --table1 --out-dir DIR)")
-    print(write_urdf(participant_from_args(args), args.output))
+    if args.out_dir is not None:
+        raise UsageError("--out-dir", "is only for --table1", "-o FILE for one participant")
+    if args.output is None:
+        raise UsageError("-o", "is missing", "-o FILE (or --table1 --out-dir DIR)")
+    output = check_output_file(args.output, "-o")
+    print(write_urdf(participant_from_args(args), output))
     return 0
 
 

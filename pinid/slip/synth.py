@@ -34,7 +34,10 @@ from pathlib import Path
 import numpy as np
 from scipy.linalg import solve_discrete_are
 
+from ..errors import PinidError
 from ..io.atomic import atomic_target
+from ..io.paths import check_input_file, check_output_file
+from .datafile import ARRAYS, check_arrays, check_meta
 from .errors import NoGaitError, SlipInputError
 from .gait import PeriodicGait, fixed_point, jacobians
 from .model import energy, step
@@ -70,6 +73,8 @@ class SynthConfig:
             if not ok:
                 raise SlipInputError(name, expected, getattr(self, name))
 
+        chk("seed", isinstance(self.seed, int) and 0 <= self.seed < 2**32,
+            "an integer in [0, 2**32)")
         chk("subjects", isinstance(self.subjects, int) and 1 <= self.subjects <= 1000,
             "an integer in [1, 1000]")
         chk("steps", isinstance(self.steps, int) and 30 <= self.steps <= 100000,
@@ -323,7 +328,7 @@ class SynthData:
         return zm[:, :3], zm[:, 3:], zp[:, :3], zp[:, 3:]
 
     def save(self, path) -> Path:
-        path = Path(path)
+        path = check_output_file(path, "path")
         arrays = {
             "subject": self.subject,
             "z_minus": self.z_minus,
@@ -340,29 +345,30 @@ class SynthData:
 
     @classmethod
     def load(cls, path) -> SynthData:
-        path = Path(path)
-        if not path.is_file():
-            raise SlipInputError("data file", "an existing .npz written by `slip synth`", str(path))
+        """Read and check a file written by :meth:`save` (``slip synth``).
+
+        Every array must have its documented dtype and shape and finite values; subject
+        indices are integers naming existing subjects, each with at least
+        :data:`~pinid.slip.datafile.MIN_TRAIN_PAIRS` training and one held-out pair; leg lengths
+        and masses are plausible; ``meta_json`` is a JSON object of this format
+        (:mod:`pinid.slip.datafile`). Raises :class:`SlipInputError` naming the array otherwise.
+        """
+        try:
+            path = check_input_file(path, "data file")
+        except PinidError as error:
+            raise SlipInputError("data file", "an existing .npz written by `slip synth`",
+                                 str(error).split(": ", 1)[1]) from None
         try:
             with np.load(path, allow_pickle=False) as f:
                 d = {k: f[k] for k in f.files}
         except Exception as e:  # noqa: BLE001 - any unreadable file is an input error
-            raise SlipInputError("data file", f"a readable .npz ({e})", str(path)) from None
-        need = ["subject", "z_minus", "z_plus", "test", "l0", "mass", "meta_json"]
-        missing = [k for k in need if k not in d]
+            raise SlipInputError("data file", "a readable .npz written by `slip synth`",
+                                 f"{path}: {type(e).__name__}") from None
+        missing = [k for k in ARRAYS if k not in d]
         if missing:
-            raise SlipInputError("data file", f"arrays {need}", f"missing {missing}")
-        n = d["subject"].shape[0]
-        for k, shape in (("z_minus", (n, 5)), ("z_plus", (n, 5)), ("test", (n,))):
-            if d[k].shape != shape:
-                raise SlipInputError(k, f"shape {shape}", d[k].shape)
-        for k in ("z_minus", "z_plus"):
-            if not np.all(np.isfinite(d[k])):
-                raise SlipInputError(k, "finite values", "NaN/inf present")
-        S = d["l0"].shape[0]
-        if n and (d["subject"].min() < 0 or d["subject"].max() >= S):
-            raise SlipInputError("subject", f"indices in [0, {S})", (d["subject"].min(),
-                                                                   d["subject"].max()))
+            raise SlipInputError("data file", f"arrays {', '.join(ARRAYS)}",
+                                 f"{path} lacks {', '.join(missing)}")
+        check_arrays(d)
         truth = {k[6:]: d[k] for k in d if k.startswith("truth_")}
         return cls(
             subject=d["subject"].astype(int),
@@ -372,7 +378,7 @@ class SynthData:
             l0=d["l0"].astype(float),
             mass=d["mass"].astype(float),
             truth=truth,
-            meta=json.loads(str(d["meta_json"])),
+            meta=check_meta(d["meta_json"]),
         )
 
 
