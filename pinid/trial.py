@@ -17,6 +17,9 @@ Layout (all SI: s, m, m/s, rad)::
 
 Angles follow :mod:`pinid.conventions` (hip flexion, knee flexion, ankle plantarflexion
 positive). ``pelvis_x_m`` is in the treadmill frame (the belt surface moves at −belt speed).
+Samples lie on a uniform grid (``pinid synth`` writes 50 Hz); each leg's events alternate.
+Loading refuses anything else with a :class:`~pinid.errors.TrialFormatError` naming the field
+(:func:`validate_trial_arrays`, :func:`check_trial_ranges`, :func:`trial_from_dict`).
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ import numpy as np
 from .anthropometry import Participant, check_name
 from .controller import GAIN_NAMES, Gains
 from .conventions import COORDINATES, SIDES
-from .errors import InputError, PathError, TrialFormatError, check_number
+from .errors import InputError, PathError, TrialFormatError, check_integer, check_number
 from .io.atomic import write_text_atomic
 from .io.jsonfile import read_json
 from .io.paths import check_output_file
@@ -142,8 +145,9 @@ def validate_trial_arrays(time_s, belt_speed_mps, q, events) -> None:
     """Raise :class:`TrialFormatError` unless the arrays make a trial pinid can use.
 
     Checks shapes, finiteness, a strictly increasing uniform time grid (phases map events to
-    nodes by the first step) and each leg's events: 1-D, finite, inside the trial, strictly
-    increasing, heel strikes and toe-offs alternating (no time both).
+    nodes by the first step) at 20–200 Hz (:data:`SAMPLE_RATE_RANGE_HZ`), and each leg's
+    events: 1-D, finite, inside the trial, strictly increasing, heel strikes and toe-offs
+    alternating (no time both).
     """
     time_s = _array("time_s", time_s)
     if time_s.ndim != 1 or len(time_s) < 3:
@@ -168,6 +172,8 @@ def validate_trial_arrays(time_s, belt_speed_mps, q, events) -> None:
     if np.any(off_grid):
         raise TrialFormatError("time_s", f"sample {int(np.argmax(off_grid))} is off the uniform "
                                f"grid of {step:g} s", "equally spaced samples")
+    check_number("time_s", 1.0 / step, *SAMPLE_RATE_RANGE_HZ, "Hz (sample rate; time in s)",
+                 TrialFormatError)
     if not isinstance(events, dict):
         raise TrialFormatError("events", f"{type(events).__name__} is not a mapping",
                                "events for legs r and l")
@@ -225,16 +231,13 @@ def _check_finite(name: str, values: np.ndarray) -> None:
 def check_trial_ranges(trial: Trial) -> None:
     """Raise :class:`TrialFormatError` unless a trial's values are physically plausible.
 
-    Checked on every file load (:func:`trial_from_dict`): the sample rate
-    (:data:`SAMPLE_RATE_RANGE_HZ`; time in ms or min is far outside), the duration, the belt
+    Checked on every file load (:func:`trial_from_dict`): the duration, the belt
     speed (:data:`BELT_SPEED_RANGE_MPS`), pelvis x and height (the URDF's joint ranges, height
     above the ground), the angles (the URDF's joint limits widened by
     :data:`ANGLE_MARGIN_RAD`; angles in degrees are far outside) and at least one event per leg.
     """
-    rate, duration = trial.sample_rate_hz, trial.duration_s
-    check_number("time_s", rate, *SAMPLE_RATE_RANGE_HZ, "Hz (sample rate; time in s)",
+    check_number("time_s", trial.duration_s, 0.0, MAX_DURATION_S, "s (duration)",
                  TrialFormatError)
-    check_number("time_s", duration, 0.0, MAX_DURATION_S, "s (duration)", TrialFormatError)
     _check_range("belt_speed_mps", trial.belt_speed_mps, BELT_SPEED_RANGE_MPS, "m/s")
     for column, (low, high) in zip(COORDINATE_COLUMNS, COORDINATE_RANGES, strict=True):
         values = trial.q[:, COORDINATE_COLUMNS.index(column)]
@@ -329,10 +332,28 @@ def _check_truth(truth: Any, n: int) -> dict[str, Any]:
                                    "an object with time_s and forces (n × 8)")
         time_s = _numbers("truth.grf.time_s", grf["time_s"])
         _matrix("truth.grf.forces", grf["forces"], 8, len(time_s))
-    for key, low, high in (("noise_deg", 0.0, 10.0), ("seed", 0, 2**63 - 1)):
-        if truth.get(key) is not None:
-            check_number(f"truth.{key}", truth[key], low, high, "", TrialFormatError)
+    if truth.get("contact") is not None:
+        _check_contact(truth["contact"])
+    if truth.get("noise_deg") is not None:
+        check_number("truth.noise_deg", truth["noise_deg"], 0.0, 10.0, "deg", TrialFormatError)
+    if truth.get("seed") is not None:
+        check_integer("truth.seed", truth["seed"], 0, 2**63 - 1, TrialFormatError)
     return truth
+
+
+def _check_contact(data: Any) -> None:
+    from dataclasses import fields
+
+    from .contact import ContactParameters
+
+    names = [f.name for f in fields(ContactParameters)]
+    if not isinstance(data, dict) or set(data) - set(names):
+        raise TrialFormatError("truth.contact", f"is {_kind(data)} with unknown fields",
+                               "an object of " + ", ".join(names))
+    try:
+        ContactParameters(**data)
+    except InputError as error:
+        raise TrialFormatError(f"truth.{error.field}", str(error).split(": ", 1)[1]) from None
 
 
 def _check_swing_path(data: Any) -> None:
@@ -375,16 +396,21 @@ def trial_from_dict(data: Any, source: str = "trial") -> Trial:
             raise TrialFormatError(f"columns.{name}", "is missing",
                                    "columns " + ", ".join(REQUIRED_COLUMNS))
     arrays = {name: _numbers(f"columns.{name}", columns[name]) for name in REQUIRED_COLUMNS}
-    lengths = {len(v) for v in arrays.values()}
-    if len(lengths) != 1:
-        raise TrialFormatError("columns", f"have different lengths {sorted(lengths)}",
-                               "equal lengths")
+    n = len(arrays["time_s"])
+    for name, values in arrays.items():
+        if len(values) != n:
+            raise TrialFormatError(f"columns.{name}", f"has {len(values)} samples",
+                                   f"{n}, as many as time_s")
     events = _events_from_dict(data.get("events"))
     meta = data.get("participant")
     if not isinstance(meta, dict):
         raise TrialFormatError("participant", "is missing", "height_m, mass_kg, name, sex")
-    participant = Participant.from_dict(meta)
-    truth = _check_truth(data.get("truth"), lengths.pop())
+    try:
+        participant = Participant.from_dict(meta)
+    except InputError as error:
+        field = error.field if error.field == "participant" else f"participant.{error.field}"
+        raise TrialFormatError(field, str(error).split(": ", 1)[1]) from None
+    truth = _check_truth(data.get("truth"), n)
     name = check_name("name", data.get("name", source), TrialFormatError)
     q = np.column_stack([arrays[c] for c in COORDINATE_COLUMNS])
     trial = Trial(participant, arrays["time_s"], arrays["belt_speed_mps"], q, events,

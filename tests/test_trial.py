@@ -57,5 +57,5 @@ def test_bad_files_get_typed_errors(tmp_path, mutate, field):
 def test_not_json(tmp_path):
     path = tmp_path / "x.json"
     path.write_text("{not json")
-    with pytest.raises(TrialFormatError, match="not JSON"):
+    with pytest.raises(TrialFormatError, match="not a JSON file"):
         load_trial(path)

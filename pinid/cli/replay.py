@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 
 def run(args: argparse.Namespace) -> int:
@@ -38,7 +37,7 @@ def add_parser(subcommands) -> argparse.ArgumentParser:
                     "--serve, writes RESULT_OR_TRIAL with the suffix .replay.html.")
     parser.add_argument("source", metavar="RESULT_OR_TRIAL",
                         help="a pinid trial or identification-result JSON file")
-    parser.add_argument("--html", metavar="OUT.html", type=Path,
+    parser.add_argument("--html", metavar="OUT.html",
                         help="write one self-contained HTML file (plays offline)")
     parser.add_argument("--serve", action="store_true",
                         help="start the live viewer on 127.0.0.1 and print its URL; Ctrl-C stops")

@@ -56,7 +56,7 @@ def parse_json(text: str, field: str = "path", source: str = "the file") -> Any:
         raise PathError(field, f"{source} nests deeper than {MAX_DEPTH} levels", expected) \
             from None
     except ValueError as error:  # JSONDecodeError
-        raise PathError(field, f"{source} is not JSON ({error})", expected) from None
+        raise PathError(field, f"{source} is not a JSON file ({error})", expected) from None
     if depth(data) > MAX_DEPTH:
         raise PathError(field, f"{source} nests deeper than {MAX_DEPTH} levels", expected)
     return data

@@ -21,9 +21,9 @@ from ..errors import PathError
 MAX_INPUT_BYTES = 2**30
 """Largest input file read (1 GiB; a 10-minute trial at 50 Hz is about 5 MB)."""
 
-_KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a named pipe"),
-          (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
-          (stat.S_ISSOCK, "a socket"))
+_KINDS = ((stat.S_ISREG, "a regular file"), (stat.S_ISDIR, "a folder"),
+          (stat.S_ISFIFO, "a named pipe"), (stat.S_ISCHR, "a character device"),
+          (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
 
 
 def _kind(mode: int) -> str:
@@ -141,8 +141,8 @@ def check_output_file(path: str | os.PathLike, field: str = "output",
     whose folder is a file or cannot be written, and any of ``inputs`` (the files the command
     reads), so an output never replaces its own input.
     """
-    text = os.fspath(_as_path(path, field))
-    path = Path(text)
+    text = os.fspath(path) if isinstance(path, str | os.PathLike) else path
+    path = _as_path(path, field)
     if text.endswith(os.sep) or path.name in ("", ".", ".."):
         raise PathError(field, f"{text} names a folder", "a file name")
     info = _stat(path, field, missing_ok=True)

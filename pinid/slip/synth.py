@@ -367,7 +367,7 @@ class SynthData:
         missing = [k for k in ARRAYS if k not in d]
         if missing:
             raise SlipInputError("data file", f"arrays {', '.join(ARRAYS)}",
-                                 f"{path} lacks {', '.join(missing)}")
+                                 f"{path} is missing {', '.join(missing)}")
         check_arrays(d)
         truth = {k[6:]: d[k] for k in d if k.startswith("truth_")}
         return cls(
