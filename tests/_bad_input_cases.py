@@ -18,16 +18,16 @@ from pinid.trial import COORDINATE_COLUMNS, EVENT_KINDS, REQUIRED_COLUMNS, GaitE
 DELETE = object()
 """Mutation value: remove the key."""
 
-SAMPLES = 101  # 2 s at 50 Hz
-EVENTS = {"r": ([0.1, 1.2], [0.75, 1.85]), "l": ([0.65, 1.75], [0.2, 1.3])}
+SAMPLES = 51  # 1 s at 50 Hz
+EVENTS = {"r": ([0.05, 0.85], [0.45, 0.95]), "l": ([0.5, 0.95], [0.1, 0.9])}
 
 
 def valid_trial_data() -> dict:
-    """A valid synthetic-looking trial (2 s at 50 Hz) with every truth part pinid reads."""
+    """A valid synthetic-looking trial (1 s at 50 Hz) with every truth part pinid reads."""
     from pinid.contact import ContactParameters
     from pinid.swing_path import default_swing_path
 
-    t = np.linspace(0.0, 2.0, SAMPLES)
+    t = np.round(np.linspace(0.0, 1.0, SAMPLES), 6)
     w = 2 * np.pi / 1.1
     q = np.zeros((SAMPLES, 9))
     q[:, 0], q[:, 1], q[:, 2] = 0.02 * np.sin(w * t), 0.9 + 0.02 * np.cos(2 * w * t), 0.05
@@ -35,6 +35,7 @@ def valid_trial_data() -> dict:
         q[:, base] = 0.35 * np.sin(w * t + phase)
         q[:, base + 1] = 0.5 + 0.4 * np.sin(w * t + phase + 1.2)
         q[:, base + 2] = 0.15 * np.sin(w * t + phase)
+    q = np.round(q, 4)  # short numbers: the files are written and parsed for every case
     events = {s: GaitEvents(np.array(hs), np.array(to)) for s, (hs, to) in EVENTS.items()}
     truth = {"gains": {"P1": 0.7, "P2": 0.85, "Kp_hip": 1200.0, "Kd_hip": 150.0,
                        "Kp_knee": 800.0, "Kd_knee": 120.0},
@@ -42,14 +43,15 @@ def valid_trial_data() -> dict:
              "q": q, "v": np.zeros((SAMPLES, 9)), "tau": np.zeros((SAMPLES, 6)),
              "grf": {"time_s": t, "forces": np.zeros((SAMPLES, 8))},
              "contact": ContactParameters().to_dict(), "kind": "test"}
-    trial = Trial(Participant(1.72, 64.5, "F1", "female"), t, 1.2 + 0.1 * np.sin(t), q, events,
+    belt = np.round(1.2 + 0.1 * np.sin(2 * np.pi * t), 4)
+    trial = Trial(Participant(1.72, 64.5, "F1", "female"), t, belt, q, events,
                   truth=truth, name="valid")
     return json.loads(json.dumps(trial.to_dict()))
 
 
 def mutate(data: dict, path: tuple, value) -> dict:
     """A copy of ``data`` with ``value`` at ``path`` (keys and indices; DELETE removes)."""
-    data = json.loads(json.dumps(data))  # a deep copy, faster than copy.deepcopy
+    data = json.loads(_text(data))  # a deep copy, faster than copy.deepcopy
     node = data
     for key in path[:-1]:
         node = node[key]
@@ -60,6 +62,16 @@ def mutate(data: dict, path: tuple, value) -> dict:
     else:
         node[path[-1]] = value
     return data
+
+
+_LAST: list = [None, ""]
+
+
+def _text(data: dict) -> str:
+    """``data`` as JSON, kept for the (unchanging) valid data every case starts from."""
+    if _LAST[0] is not data:
+        _LAST[:] = [data, json.dumps(data)]
+    return _LAST[1]
 
 
 def _set(path: tuple, value):
@@ -88,7 +100,7 @@ def _range_cases():
     yield "time-in-ms", _set(time, lambda v: [1000 * x for x in v]), "time_s"
     yield "time-in-minutes", _set(time, lambda v: [x / 60 for x in v]), "time_s"
     yield "time-at-1000-hz", _set(time, lambda v: [x / 20 for x in v]), "time_s"
-    yield "time-off-grid", _set((*time, 50), lambda x: x + 0.01), "time_s"
+    yield "time-off-grid", _set((*time, 25), lambda x: x + 0.01), "time_s"
     yield "time-reversed", _set(time, lambda v: v[::-1]), "time_s"
     yield "time-repeated", _set((*time, 5), lambda x: x - 0.02), "time_s"
     yield "time-huge-offset", _set(time, lambda v: [x + 1e300 for x in v]), "time_s"
