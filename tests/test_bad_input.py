@@ -232,6 +232,53 @@ def test_output_that_is_the_input(guarded, capsys, command):
     assert Path(trial).read_bytes() == before
 
 
+def _library_write(writer: str, target: str) -> None:
+    from pinid.io.atomic import write_text_atomic
+    from pinid.trial import save_trial, trial_from_dict
+    from pinid.urdf import write_urdf
+
+    if writer == "save_trial":
+        save_trial(trial_from_dict(VALID_TRIAL), target)
+    elif writer == "write_urdf":
+        write_urdf(Participant(1.8, 75.0), target)
+    else:
+        write_text_atomic(target, "x")
+
+
+LIBRARY_WRITERS = ("save_trial", "write_urdf", "write_text_atomic")
+LIBRARY_TARGETS = ["existing-folder", "parent-is-file", "trailing-slash", "device", "proc",
+                   "sys", "too-long"]
+
+
+@pytest.mark.parametrize("writer", LIBRARY_WRITERS)
+@pytest.mark.parametrize("kind", LIBRARY_TARGETS)
+def test_library_writer_refuses_bad_target(guarded, writer, kind):
+    if kind in ("proc", "sys") and not Path(f"/{kind}").is_dir():
+        pytest.skip(f"no /{kind} here")
+    target = _bad_target(guarded, kind, folder=False)
+    field = {"too-long": "255"}.get(kind, target[:40])
+    _library(lambda: _library_write(writer, target), field, guarded)
+    assert stat.S_ISCHR(os.stat(os.devnull).st_mode)
+
+
+@pytest.mark.parametrize("argv, written", [
+    (["urdf", "--name", "../../escape/x", "--height", "1.8", "--mass", "75", "-o", "p.urdf"],
+     {"p.urdf"}),
+    (["replay", "trial.json", "--html", "out/replay.html"], {"out", "out/replay.html"}),
+])
+def test_valid_command_writes_only_its_target(guarded, capsys, argv, written):
+    """A name is only data, and a command writes its target and nothing else (no $TMPDIR)."""
+    _write_trial(guarded, _with_name(VALID_TRIAL, "../../x/évil"))
+    before = _tree(guarded)
+    assert main(argv) == 0, capsys.readouterr().err
+    assert _tree(guarded) - before == written
+    assert not list(guarded.parent.glob("escape")) and not (guarded.parent.parent / "x").exists()
+
+
+def _with_name(data: dict, name: str) -> dict:
+    return cases.mutate(cases.mutate(data, ("participant", "name"), name), ("name",), name)
+
+
 # --- command-line options ------------------------------------------------------------------
 
 PARTICIPANT_OPTIONS = [

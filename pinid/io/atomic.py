@@ -12,6 +12,8 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
+from .paths import check_output_file
+
 
 @contextlib.contextmanager
 def atomic_target(path: str | os.PathLike, suffix: str = ".tmp") -> Iterator[Path]:
@@ -21,7 +23,7 @@ def atomic_target(path: str | os.PathLike, suffix: str = ".tmp") -> Iterator[Pat
     (``np.savez`` wants ``.npz``, matplotlib ``.png``). The file gets the user's normal rights
     (mkstemp makes 0600).
     """
-    path = Path(path)
+    path = check_output_file(path, "path")  # never over a folder or a device, even from Python
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
     os.close(handle)
