@@ -364,8 +364,16 @@ COMMAND_OPTIONS = [
     (["fly"], "fly"),
     ([], "COMMAND"),
 ]
+GAIN_OPTIONS = [([f"--{flag}", value], f"gains.{name}" if value != "stiff" else f"--{flag}")
+                for name, flag in (("P1", "p1"), ("P2", "p2"), ("Kp_hip", "kp-hip"),
+                                   ("Kd_hip", "kd-hip"), ("Kp_knee", "kp-knee"),
+                                   ("Kd_knee", "kd-knee"))
+                for value in (("-5", "0", "1e6", "nan", "stiff") if name.startswith("K")
+                              else ("-1e7", "11", "inf", "nan", "stiff"))]
 OPTION_CASES = ([(["urdf", *o, "-o", "p.urdf"], f) for o, f in PARTICIPANT_OPTIONS]
                 + [(["synth", *o, "-o", "t.json"], f) for o, f in PARTICIPANT_OPTIONS]
+                + [(["synth", "--participant", "F1", *o, "-o", "t.json"], f)
+                   for o, f in GAIN_OPTIONS]
                 + COMMAND_OPTIONS)
 
 
