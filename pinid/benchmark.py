@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from .anthropometry import Participant
-from .controller import Gains
+from .gains import Gains
 from .identification import Formulation, StartStrategy, identification_problem
 from .model import GaitModel
 from .swing_path import SwingPath

@@ -19,10 +19,11 @@ from scipy.sparse import csc_matrix
 from backends import NLP
 
 from .collocation import LeastSquares, ResidualTerm, Variables, backward_euler_defects
-from .controller import GAIN_BOUNDS, GAIN_NAMES, Gains, SwingController
+from .controller import SwingController
 from .conventions import GRAVITY_MPS2
 from .errors import InputError
 from .events import CONTACT_THRESHOLD_BW
+from .gains import GAIN_BOUNDS, GAIN_NAMES, Gains
 from .limits import EFFORT_LIMIT_NM, VELOCITY_LIMIT_RADPS, joint_bounds
 from .model import NQ, NU, GaitModel
 from .phases import PhaseSchedule

@@ -14,10 +14,8 @@ import math
 from dataclasses import dataclass
 
 import casadi as ca
-import numpy as np
 
 from .conventions import GRAVITY_MPS2
-from .errors import InputError, check_number
 from .kinematics import (
     ankle_relative_to_pelvis,
     coordinate_index,
@@ -26,51 +24,6 @@ from .kinematics import (
     time_derivative,
 )
 from .swing_path import SwingPath
-
-GAIN_NAMES: tuple[str, ...] = ("P1", "P2", "Kp_hip", "Kd_hip", "Kp_knee", "Kd_knee")
-GAIN_UNITS: dict[str, str] = {"P1": "-", "P2": "-", "Kp_hip": "N m/rad", "Kd_hip": "N m s/rad",
-                              "Kp_knee": "N m/rad", "Kd_knee": "N m s/rad"}
-GAIN_BOUNDS: dict[str, tuple[float, float]] = {
-    "P1": (-5.0, 5.0), "P2": (-5.0, 5.0),
-    "Kp_hip": (500.0, 5000.0), "Kd_hip": (100.0, 1000.0),
-    "Kp_knee": (500.0, 5000.0), "Kd_knee": (100.0, 1000.0),
-}
-"""Gain bounds of the gait paper's identification code; the defaults of
-:class:`pinid.identification.Formulation`."""
-
-
-@dataclass(frozen=True)
-class Gains:
-    """Gains: foot placement P1, P2 (–), swing hip/knee PD (N m/rad, N m s/rad)."""
-
-    P1: float = 0.7
-    P2: float = 0.85
-    Kp_hip: float = 1500.0
-    Kd_hip: float = 150.0
-    Kp_knee: float = 1000.0
-    Kd_knee: float = 120.0
-
-    def __post_init__(self) -> None:
-        for name in GAIN_NAMES:
-            object.__setattr__(self, name, check_number(
-                f"gains.{name}", getattr(self, name), -1e6, 1e6, GAIN_UNITS[name]))
-
-    def to_array(self) -> np.ndarray:
-        return np.array([getattr(self, n) for n in GAIN_NAMES])
-
-    def to_dict(self) -> dict[str, float]:
-        return {n: float(getattr(self, n)) for n in GAIN_NAMES}
-
-    @classmethod
-    def from_array(cls, values) -> Gains:
-        return cls(*map(float, values))
-
-    @classmethod
-    def from_dict(cls, values: dict) -> Gains:
-        missing = [n for n in GAIN_NAMES if n not in values]
-        if missing:
-            raise InputError("gains", f"missing {', '.join(missing)}", ", ".join(GAIN_NAMES))
-        return cls(**{n: float(values[n]) for n in GAIN_NAMES})
 
 
 def foot_placement(P1, P2, pelvis_x_rel_m, pelvis_xdot_rel_mps, leg_length_m: float,

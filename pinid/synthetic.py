@@ -19,10 +19,10 @@ from backends import get_backend
 
 from .anthropometry import Participant
 from .closed_loop import build_closed_loop_problem, masked_torque_rate
-from .controller import Gains
 from .conventions import GRAVITY_MPS2
 from .errors import InputError, PinidError, check_number
 from .events import gait_events
+from .gains import Gains
 from .model import GaitModel
 from .periodic import PeriodicGait, mirror, periodic_gait, periodic_trial
 from .phases import phase_schedule

@@ -1,7 +1,7 @@
 """Synthetic identification cases shared by the slow identification tests."""
 
 from pinid import Participant, table1_participant
-from pinid.controller import GAIN_BOUNDS, GAIN_NAMES, Gains
+from pinid.gains import GAIN_BOUNDS, GAIN_NAMES, Gains
 from pinid.model import GaitModel
 from pinid.synthetic import TRUE_GAINS, make_synthetic_trial
 

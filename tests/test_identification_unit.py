@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from backends import UnknownBackendError, get_backend
-from pinid.controller import GAIN_NAMES, Gains
 from pinid.errors import InputError
+from pinid.gains import GAIN_NAMES, Gains
 from pinid.identification import IdentificationResult, StartResult, fit_metrics, identify
 from pinid.swing_path import default_swing_path
 
@@ -103,7 +103,7 @@ def test_result_file_round_trips(tmp_path, reference_participant):
 
 
 def test_settings_validate_and_fill_gain_bounds():
-    from pinid.controller import GAIN_BOUNDS
+    from pinid.gains import GAIN_BOUNDS
     from pinid.identification import Formulation, StartStrategy
 
     formulation = Formulation(gain_bounds={"Kp_hip": (600, 4000)})

@@ -15,7 +15,8 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("pinid.conventions", "pinid.errors", "pinid.io", "pinid.settings", "pinid.limits"),
+    ("pinid.conventions", "pinid.errors", "pinid.io", "pinid.settings", "pinid.limits",
+     "pinid.gains"),
     ("pinid.anthropometry", "pinid.urdf"),
     ("pinid._bridge", "pinid.bridge", "pinid.model", "pinid.contact", "pinid.kinematics",
      "pinid.simulate"),

@@ -32,7 +32,7 @@ def run_demo(out_dir: Path) -> dict:
     """Run the demo into ``out_dir`` and print what it does; returns the written paths."""
     from backends import get_backend
 
-    from ..controller import Gains
+    from ..gains import Gains
     from ..identification import format_identification, identify
     from ..model import GaitModel
     from ..periodic import periodic_gait
@@ -93,7 +93,9 @@ def run_demo(out_dir: Path) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
-    run_demo(Path(args.out_dir))
+    from ..io.paths import check_output_folder
+
+    run_demo(check_output_folder(args.out_dir, "--out-dir"))
     return 0
 
 

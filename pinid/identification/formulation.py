@@ -12,10 +12,10 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
-from ..controller import GAIN_BOUNDS, GAIN_NAMES
 from ..conventions import COORDINATES, LEG_JOINTS
 from ..errors import InputError
 from ..events import CONTACT_THRESHOLD_BW
+from ..gains import GAIN_BOUNDS, GAIN_NAMES
 from ..settings import known_fields, setting
 
 LEG_ROWS: tuple[int, ...] = tuple(COORDINATES.index(name) for name in LEG_JOINTS)

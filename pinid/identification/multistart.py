@@ -10,8 +10,8 @@ import numpy as np
 
 from backends import Backend, get_backend
 
-from ..controller import GAIN_NAMES, Gains
 from ..errors import InputError
+from ..gains import GAIN_NAMES, Gains
 from ..model import GaitModel
 from ..swing_path import SwingPath
 from ..trial import Trial

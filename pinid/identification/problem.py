@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..closed_loop import ClosedLoopProblem, build_closed_loop_problem
-from ..controller import Gains
 from ..errors import InputError
+from ..gains import Gains
 from ..model import GaitModel
 from ..phases import PhaseSchedule, phase_schedule
 from ..swing_path import SwingPath, fit_swing_path, measured_swings

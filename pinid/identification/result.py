@@ -19,9 +19,9 @@ from typing import Any
 import numpy as np
 
 from ..anthropometry import Participant
-from ..controller import GAIN_NAMES
 from ..conventions import LEG_JOINTS
 from ..errors import InputError
+from ..gains import GAIN_NAMES
 from ..io.atomic import write_text_atomic
 from ..swing_path import SwingPath
 from .formulation import Formulation

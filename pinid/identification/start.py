@@ -18,9 +18,9 @@ import numpy as np
 from backends import Backend, get_backend
 
 from ..closed_loop import ClosedLoopProblem
-from ..controller import GAIN_NAMES, Gains
 from ..conventions import COORDINATES
 from ..errors import InputError
+from ..gains import GAIN_NAMES, Gains
 from ..model import GaitModel
 from ..phases import phase_schedule
 from ..settings import known_fields, setting

@@ -23,8 +23,8 @@ from scipy.sparse.linalg import splu
 from backends import NLP
 
 from ..closed_loop import ClosedLoopProblem
-from ..controller import GAIN_NAMES, Gains
 from ..errors import InputError, PinidError
+from ..gains import GAIN_NAMES, Gains
 from ..model import GaitModel
 from ..swing_path import SwingPath
 from ..trial import Trial

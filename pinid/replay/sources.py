@@ -8,7 +8,6 @@ contact model (:func:`model_grf`), the one implementation of contact in pinid.
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,6 +19,7 @@ from ..anthropometry import Participant
 from ..conventions import CONTACT_FRAMES
 from ..errors import InputError
 from ..identification.result import RESULT_FORMAT, RESULT_VERSION
+from ..io.jsonfile import read_json
 from ..trial import FORMAT_NAME as TRIAL_FORMAT
 from ..trial import Trial, load_trial, trial_from_dict
 
@@ -257,13 +257,7 @@ def load_replay_source(source: Any, base_dir: str | os.PathLike | None = None,
 
 
 def _source_from_file(path: Path, trial: Trial | None) -> ReplaySource:
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError("path", f"{path} does not exist", "a trial or result file") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-        raise InputError("path", f"{path} is not a JSON file",
-                         f'a "{TRIAL_FORMAT}" or "{RESULT_FORMAT}" file') from None
+    data = read_json(path, "path")  # a regular file (never blocks on a pipe), strict JSON
     kind = data.get("format") if isinstance(data, dict) else None
     if kind == RESULT_FORMAT:
         return _source_from_result_dict(data, path.parent, path.stem, trial)

@@ -1,0 +1,87 @@
+"""The six controller gains of the gait paper (section 2.3): foot placement P1, P2 (Eq. 3) and
+the swing hip and knee PD gains (Eq. 6), with their units, the identification's bounds and the
+physical limits any value must respect."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InputError, check_number
+
+GAIN_NAMES: tuple[str, ...] = ("P1", "P2", "Kp_hip", "Kd_hip", "Kp_knee", "Kd_knee")
+GAIN_UNITS: dict[str, str] = {"P1": "-", "P2": "-", "Kp_hip": "N m/rad", "Kd_hip": "N m s/rad",
+                              "Kp_knee": "N m/rad", "Kd_knee": "N m s/rad"}
+GAIN_BOUNDS: dict[str, tuple[float, float]] = {
+    "P1": (-5.0, 5.0), "P2": (-5.0, 5.0),
+    "Kp_hip": (500.0, 5000.0), "Kd_hip": (100.0, 1000.0),
+    "Kp_knee": (500.0, 5000.0), "Kd_knee": (100.0, 1000.0),
+}
+"""Gain bounds of the gait paper's identification code; the defaults of
+:class:`pinid.identification.Formulation`."""
+
+
+GAIN_LIMITS: dict[str, tuple[float, float]] = {
+    "P1": (-10.0, 10.0), "P2": (-10.0, 10.0),
+    "Kp_hip": (0.0, 20000.0), "Kd_hip": (0.0, 4000.0),
+    "Kp_knee": (0.0, 20000.0), "Kd_knee": (0.0, 4000.0),
+}
+"""What a :class:`Gains` may hold: P1, P2 (–) within twice the identification's bounds; PD gains
+positive (a negative stiffness or damping pushes the leg away from its reference) and at most
+four times their bounds' upper ends (20 kN m/rad holds 300 N m, a strong hip's torque, at
+0.9° of error)."""
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Gains: foot placement P1, P2 (–), swing hip/knee PD (N m/rad, N m s/rad).
+
+    Raises :class:`~pinid.errors.InputError` naming the gain if one is not a finite number
+    within :data:`GAIN_LIMITS` (PD gains strictly positive).
+    """
+
+    P1: float = 0.7
+    P2: float = 0.85
+    Kp_hip: float = 1500.0
+    Kd_hip: float = 150.0
+    Kp_knee: float = 1000.0
+    Kd_knee: float = 120.0
+
+    def __post_init__(self) -> None:
+        for name in GAIN_NAMES:
+            low, high = GAIN_LIMITS[name]
+            value = check_number(f"gains.{name}", getattr(self, name), low, high,
+                                 GAIN_UNITS[name])
+            if name.startswith("K") and value <= 0:
+                raise InputError(f"gains.{name}", f"{value:g} is not positive",
+                                 f"0 < {name} <= {high:g} {GAIN_UNITS[name]}")
+            object.__setattr__(self, name, value)
+
+    def to_array(self) -> np.ndarray:
+        return np.array([getattr(self, n) for n in GAIN_NAMES])
+
+    def to_dict(self) -> dict[str, float]:
+        return {n: float(getattr(self, n)) for n in GAIN_NAMES}
+
+    @classmethod
+    def from_array(cls, values) -> Gains:
+        values = np.asarray(values, float).ravel()
+        if values.shape != (len(GAIN_NAMES),):
+            raise InputError("gains", f"has {values.size} values", ", ".join(GAIN_NAMES))
+        return cls(*map(float, values))
+
+    @classmethod
+    def from_dict(cls, values: dict) -> Gains:
+        """Gains from ``{"P1": ..., ...}``; missing or unknown names are errors."""
+        if not isinstance(values, dict):
+            raise InputError("gains", f"{type(values).__name__} is not an object",
+                             ", ".join(GAIN_NAMES))
+        missing = [n for n in GAIN_NAMES if n not in values]
+        if missing:
+            raise InputError("gains", f"missing {', '.join(missing)}", ", ".join(GAIN_NAMES))
+        unknown = sorted(str(n) for n in values if n not in GAIN_NAMES)
+        if unknown:
+            raise InputError("gains", f"unknown names {', '.join(unknown)}",
+                             ", ".join(GAIN_NAMES))
+        return cls(**{n: values[n] for n in GAIN_NAMES})
