@@ -192,6 +192,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_replay_parser(commands)
     add_slip_parser(commands)
+    from .io.moore_cli import add_export_parser, add_import_parser
+
+    add_import_parser(commands)
+    add_export_parser(commands)
 
     demo = commands.add_parser("demo", help="run the whole pipeline on a synthetic participant")
     demo.add_argument("--out-dir", default="pinid-demo", metavar="DIR",

@@ -53,7 +53,7 @@ from .moore_files import (
 )
 
 DEFAULT_SAMPLE_RATE_HZ = 50.0
-DEFAULT_MAX_GAP_S = 0.2
+DEFAULT_MAX_GAP_S = 0.1
 EVENT_LOWPASS_HZ = 10.0
 EVENT_THRESHOLD_N = 27.0
 MARGIN_S = 1.0
@@ -256,9 +256,12 @@ def read_moore_trial(folder: str | Path, event: str = "Longitudinal Perturbation
     def to_frame_time(dflow_s):
         return np.interp(dflow_s, stamps, frame_s)
 
-    event_start = float(to_frame_time(record.events[index].time_s))
+    def nearest_frame(dflow_s):  # events snap to mocap frames
+        return float(frame_s[int(np.argmin(np.abs(frame_s - to_frame_time(dflow_s))))])
+
+    event_start = nearest_frame(record.events[index].time_s)
     later = [e.time_s for e in record.events[index + 1:]]
-    event_end = float(to_frame_time(later[0])) if later else float(frame_s[-1])
+    event_end = nearest_frame(later[0]) if later else float(frame_s[-1])
     grid = _window(frame_s, event_start, event_end, start_s, duration_s, rate, label)
 
     # Work on a uniform 100-Hz grid around the window (dropped frames interpolated).

@@ -50,6 +50,7 @@ from .moore_files import (
     LOWER_MARKER_SET,
     MOCAP_FRAME_RATE_HZ,
     STANDARD_EVENTS,
+    parse_dflow_version,
 )
 
 FIRST_FRAME = 1000
@@ -303,7 +304,7 @@ def export_moore_trial(
     if marker_set not in ("full", "lower"):
         raise InputError("marker_set", f"{marker_set!r} is unknown", "full or lower")
     check_number("marker_noise_m", marker_noise_m, 0.0, 0.05, "m")
-    numbers = tuple(int(n) for n in dflow_version.split(".") if n.isdigit())
+    numbers = parse_dflow_version(dflow_version)
     if not numbers:
         raise InputError("dflow_version", f"{dflow_version!r} has no version number", "3.16.2")
     events = _check_events(events, trial.duration_s)

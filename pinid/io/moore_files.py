@@ -124,6 +124,12 @@ def find_trial_files(folder: str | Path) -> tuple[Path, Path, Path]:
     return found[0], found[1], found[2]
 
 
+def parse_dflow_version(text: str) -> tuple[int, ...]:
+    """(3, 16, 2) of "3.16.2" or "3.16.2rc4"; () if the text starts with no number."""
+    match = re.match(r"\s*(\d+(?:\.\d+)*)", text)
+    return tuple(int(n) for n in match.group(1).split(".")) if match else ()
+
+
 def _meta_number(path: Path, section: dict, key: str, field: str) -> float:
     value = section.get(key)
     if isinstance(value, bool) or not isinstance(value, int | float) or value != value:
@@ -173,7 +179,7 @@ def read_meta(path: str | Path) -> MooreMeta:
     if not isinstance(events, dict):
         raise MooreFileError(path, "trial.events", "is not a mapping", "letter: name pairs")
     version = trial.get("dflow-version")
-    numbers = tuple(int(n) for n in re.findall(r"\d+", str(version))) if version else ()
+    numbers = parse_dflow_version(str(version)) if version is not None else ()
     speed = trial.get("nominal-speed")
     return MooreMeta(path, participant, subject_id, str(trial.get("id", "")),
                      float(speed) if isinstance(speed, int | float) else None,
