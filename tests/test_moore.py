@@ -82,11 +82,20 @@ def round_trip_errors(original: Trial, imported: Trial) -> dict[str, float]:
     return errors
 
 
-def assert_round_trip(errors: dict[str, float]) -> None:
+def assert_round_trip(errors: dict[str, float], event_tolerance_s: float = SAMPLE_S) -> None:
     print({k: round(v, 4) for k, v in errors.items()})
     assert all(errors[f"{n}_deg"] < 0.5 for n in COORDINATES[2:]), errors
     assert errors["pelvis_mm"] < 5.0 and errors["belt_mps"] < 0.01, errors
-    assert errors["event_s"] <= SAMPLE_S, errors
+    assert errors["event_s"] <= event_tolerance_s, errors
+
+
+def test_events_come_back_exactly_with_pinids_own_detection(walking, tmp_path):
+    """The format carries the forces: detected as pinid's trials are (0.05 body weights, no
+    filter) the events are those of the original trial."""
+    written = export_moore_trial(walking, tmp_path)
+    imported = read_moore_trial(written.folder, event_threshold_n=0.05 * 75.0 * GRAVITY_MPS2,
+                                event_lowpass_hz=None)
+    assert round_trip_errors(walking, imported.trial)["event_s"] < 0.001
 
 
 def test_round_trip_through_the_cli(walking, tmp_path, capsys):
@@ -242,7 +251,8 @@ def test_identification_on_the_imported_trial_gives_the_same_gains(tmp_path):
     """A 4-s synthetic trial (S1, 1.2 m/s, 0.5° noise) and its export → import identify to the
     same gains within the original's standard errors: one start each from gains 7.5–12.5 %
     off the truth, the same swing path. The import adds 0.5-mm marker noise and moves gait
-    events by up to 14 ms (10-Hz low-pass and 27-N threshold instead of 0.05 body weights)."""
+    events by up to 24 ms (10-Hz low-pass and 27-N threshold instead of 0.05 body weights
+    unfiltered: the filter spreads the toe-off's drop; pinid.io.moore says more)."""
     from pinid.benchmark import NEAR_START_GAINS
     from pinid.controller import GAIN_BOUNDS, GAIN_NAMES
     from pinid.identification import identify
@@ -254,7 +264,7 @@ def test_identification_on_the_imported_trial_gives_the_same_gains(tmp_path):
     original = make_synthetic_trial(model, participant, 1.2, 4.0, seed=1).trial
     written = export_moore_trial(original, tmp_path, seed=1)
     imported = read_moore_trial(written.folder).trial
-    assert_round_trip(round_trip_errors(original, imported))
+    assert_round_trip(round_trip_errors(original, imported), event_tolerance_s=0.025)
     path = SwingPath.from_dict(original.truth["swing_path"])
     results = [identify(trial, starts=1, seed=1, model=model, swing_path=path,
                         initial_gains=[NEAR_START_GAINS]).best for trial in (original, imported)]

@@ -23,7 +23,12 @@
 - belt speed: the mean of the two belts, interpolated onto the grid;
 - gait events: each plate's vertical force (FP1 left, FP2 right) low-passed at 10 Hz, heel
   strike where it rises above 27 N, toe-off where it falls below (the data set's reference
-  practice), crossings interpolated between frames.
+  practice; ``event_threshold_n`` and ``event_lowpass_hz`` change it), crossings
+  interpolated between frames. pinid's synthetic trials detect theirs at 0.05 body weights
+  without a filter: the 10-Hz filter spreads the force's steps, so on a synthetic trial the
+  reference practice finds heel strikes 10–18 ms earlier and toe-offs 5–24 ms later (a 4-s
+  trial of the reference body); with ``event_lowpass_hz=None`` and the same threshold the
+  events come back within 1 ms.
 """
 
 from __future__ import annotations
@@ -231,16 +236,20 @@ def read_moore_trial(folder: str | Path, event: str = "Longitudinal Perturbation
                      start_s: float = 0.0, duration_s: float | None = None,
                      sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ,
                      max_gap_s: float = DEFAULT_MAX_GAP_S,
-                     marker_lowpass_hz: float | None = None) -> MooreImport:
+                     marker_lowpass_hz: float | None = None,
+                     event_threshold_n: float = EVENT_THRESHOLD_N,
+                     event_lowpass_hz: float | None = EVENT_LOWPASS_HZ) -> MooreImport:
     """Read the trial folder ``folder`` (see the module docstring) into a :class:`Trial`.
 
     ``event``: a letter (``"D"``) or a name (``"Longitudinal Perturbation"``); ``start_s``
     (s after the event starts) and ``duration_s`` (s, default to the event's end) pick the
     window; ``sample_rate_hz``: the output grid; ``max_gap_s``: the longest marker gap filled;
-    ``marker_lowpass_hz``: low-pass the markers first (None: no filter).
+    ``marker_lowpass_hz``: low-pass the markers first (None: no filter);
+    ``event_threshold_n`` and ``event_lowpass_hz`` (None: no filter): the gait-event detection.
     """
     rate = check_number("sample_rate_hz", sample_rate_hz, 1.0, MOCAP_FRAME_RATE_HZ, "Hz")
     check_number("max_gap_s", max_gap_s, 0.0, 10.0, "s")
+    check_number("event_threshold_n", event_threshold_n, 1.0, 1000.0, "N")
     if duration_s is not None:
         check_number("duration_s", duration_s, 2.0 / rate, 3600.0, "s")
     mocap_path, record_path, meta_path = find_trial_files(folder)
@@ -284,14 +293,15 @@ def read_moore_trial(folder: str | Path, event: str = "Longitudinal Perturbation
         points[name] = np.column_stack([np.interp(grid, uniform, c) for c in sagittal.T])
     q = coordinates_from_markers(points)
 
-    events = _plate_events(mocap, frame_s, keep, uniform, meta.participant.mass_kg, grid)
+    events = _plate_events(mocap, frame_s, keep, uniform, meta.participant.mass_kg, grid,
+                           event_threshold_n, event_lowpass_hz)
     record_s = to_frame_time(record.time_s)
     belt = np.interp(grid, record_s, (record.left_belt_mps + record.right_belt_mps) / 2)
     inside = (record_s >= grid[0]) & (record_s <= grid[-1])
     difference = float(np.max(np.abs(record.left_belt_mps - record.right_belt_mps)[inside],
                               initial=0.0))
     trial = Trial(meta.participant, grid, belt, q, events,
-                  name=f"moore_T{meta.trial_id or mocap_path.stem[6:]}_{label[0]}")
+                  name=f"moore_T{mocap_path.stem.removeprefix('mocap-')}_{label[0]}")
     span = stamps[-1] - stamps[0]
     return MooreImport(trial, meta, label, window, (len(stamps) - 1) / span,
                        (len(record.time_s) - 1) / (record.time_s[-1] - record.time_s[0]),
@@ -299,15 +309,17 @@ def read_moore_trial(folder: str | Path, event: str = "Longitudinal Perturbation
 
 
 def _plate_events(mocap: Mocap, frame_s: np.ndarray, keep: np.ndarray, uniform: np.ndarray,
-                  mass_kg: float, grid: np.ndarray) -> dict[str, GaitEvents]:
-    """Heel strikes and toe-offs from each plate's vertical force (10 Hz low-pass, 27 N)."""
+                  mass_kg: float, grid: np.ndarray, threshold_n: float,
+                  cutoff_hz: float | None) -> dict[str, GaitEvents]:
+    """Heel strikes and toe-offs from each plate's vertical force (low-pass, threshold)."""
     weight = mass_kg * GRAVITY_MPS2
     forces = np.zeros((8, len(uniform)))  # pinid's GRF layout: heel rows carry each plate
     for side, row in (("r", 1), ("l", 5)):
         vertical = np.interp(uniform, frame_s[keep],
                              mocap.columns[f"{FORCE_PLATES[side]}.ForY"][keep])
-        forces[row] = lowpass(vertical[:, None], MOCAP_FRAME_RATE_HZ, EVENT_LOWPASS_HZ)[:, 0]
-    detected = gait_events(uniform, forces, weight, threshold_bw=EVENT_THRESHOLD_N / weight)
+        forces[row] = vertical if cutoff_hz is None else lowpass(
+            vertical[:, None], MOCAP_FRAME_RATE_HZ, cutoff_hz)[:, 0]
+    detected = gait_events(uniform, forces, weight, threshold_bw=threshold_n / weight)
     inside = {side: GaitEvents(*(times[(times >= grid[0]) & (times <= grid[-1])]
                                  for times in (e.heel_strike_s, e.toe_off_s)))
               for side, e in detected.items()}

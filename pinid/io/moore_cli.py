@@ -28,6 +28,10 @@ def add_import_parser(subparsers) -> None:
                        help="longest marker gap to fill (default 0.1 s)")
     moore.add_argument("--marker-lowpass", type=float, metavar="HZ",
                        help="low-pass the markers first (default: no filter)")
+    moore.add_argument("--event-threshold", type=float, default=27.0, metavar="N",
+                       help="vertical force of a foot on the ground (default 27 N)")
+    moore.add_argument("--event-lowpass", type=float, default=10.0, metavar="HZ",
+                       help="low-pass of the plate forces for events (default 10 Hz; 0: none)")
     moore.add_argument("-o", "--output", required=True, metavar="FILE", help="trial file")
     moore.set_defaults(func=run_import)
 
@@ -37,7 +41,8 @@ def run_import(args: argparse.Namespace) -> int:
     from .moore import read_moore_trial
 
     imported = read_moore_trial(args.folder, args.event, args.start, args.duration, args.rate,
-                                args.max_gap, args.marker_lowpass)
+                                args.max_gap, args.marker_lowpass, args.event_threshold,
+                                args.event_lowpass or None)
     print(imported.summary())
     print(f"wrote {save_trial(imported.trial, args.output)}")
     return 0
