@@ -26,7 +26,7 @@
   practice; ``event_threshold_n`` and ``event_lowpass_hz`` change it), crossings
   interpolated between frames. pinid's synthetic trials detect theirs at 0.05 body weights
   without a filter: the 10-Hz filter spreads the force's steps, so on a synthetic trial the
-  reference practice finds heel strikes 10–18 ms earlier and toe-offs 5–24 ms later (a 4-s
+  reference practice finds heel strikes 11–18 ms earlier and toe-offs 7–24 ms later (a 4-s
   trial of the reference body); with ``event_lowpass_hz=None`` and the same threshold the
   events come back within 1 ms.
 """
