@@ -25,7 +25,8 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("pinid.periodic", "pinid.synthetic"),
     # benchmark builds the identification NLP for bench/, so it sits with identification.
     ("pinid.identification", "pinid.uncertainty", "pinid.benchmark"),
-    ("pinid.replay", "pinid._meshcat_server"),
+    ("pinid.replay", "pinid._meshcat_server", "pinid.io.moore", "pinid.io.moore_export",
+     "pinid.io.moore_files"),
     ("pinid.slip",),
     ("pinid.study", "pinid.cli", "pinid"),
 )

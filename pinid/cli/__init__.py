@@ -15,9 +15,9 @@ import sys
 from collections.abc import Sequence
 
 from ..errors import PinidError, UsageError
-from . import demo, identify, replay, slip, synth, urdf
+from . import demo, identify, moore, replay, slip, synth, urdf
 
-COMMANDS = (urdf, synth, identify, replay, slip, demo)
+COMMANDS = (urdf, synth, identify, replay, moore, slip, demo)
 
 class Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line and whose values may be negative numbers.
