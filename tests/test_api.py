@@ -13,6 +13,9 @@ import pytest
 import pinid
 
 REPO = Path(__file__).resolve().parent.parent
+PINID_HOME = str(Path(pinid.__file__).resolve().parents[1])
+"""Where the pinid under test lives (the installed copy, or a source tree that holds the built
+bridge): subprocesses import the same one."""
 HEAVY_MODULES = ("meshcat", "matplotlib", "casadi", "pinocchio", "pinid._bridge", "pinid.bridge",
                  "pinid.model", "pinid.identification", "pinid.replay", "backends", "dask",
                  "scipy", "tqdm")
@@ -21,8 +24,8 @@ HEAVY_MODULES = ("meshcat", "matplotlib", "casadi", "pinocchio", "pinid._bridge"
 
 def _python(code: str) -> str:
     """Run ``code`` in a fresh interpreter on this repository; its stdout."""
-    env = {**os.environ, "PYTHONPATH": str(REPO)}
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+    env = {**os.environ, "PYTHONPATH": PINID_HOME}
+    done = subprocess.run([sys.executable, "-P", "-c", code], capture_output=True, text=True,
                           env=env, timeout=120)
     assert done.returncode == 0, done.stderr
     return done.stdout

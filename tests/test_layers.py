@@ -43,6 +43,10 @@ KNOWN_VIOLATIONS: frozenset[tuple[str, str]] = frozenset()
 as they go: the tests fail for any other violation, and for an entry that no longer occurs."""
 
 
+EXTENSION_MODULES = ("pinid._bridge",)
+"""Compiled modules (CMakeLists.txt builds them at install time; a source checkout lacks them)."""
+
+
 def module_files(package: str) -> dict[str, Path | None]:
     """Dotted name → source file of every module in ``package`` (extension modules: None)."""
     modules: dict[str, Path | None] = {}
@@ -51,9 +55,9 @@ def module_files(package: str) -> dict[str, Path | None]:
         if parts[-1] == "__init__":
             parts = parts[:-1]
         modules[".".join(parts)] = path
-    for path in (REPO / package).rglob("*.so"):
-        parts = list(path.relative_to(REPO).parent.parts) + [path.name.split(".")[0]]
-        modules.setdefault(".".join(parts), None)
+    for name in EXTENSION_MODULES:
+        if name.startswith(package + "."):
+            modules.setdefault(name, None)
     return modules
 
 

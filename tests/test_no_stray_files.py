@@ -11,7 +11,12 @@ from pathlib import Path
 
 import pytest
 
+import pinid
+
 REPO = Path(__file__).resolve().parent.parent
+PINID_HOME = str(Path(pinid.__file__).resolve().parents[1])
+"""Where the pinid under test lives (the installed copy, or a source tree that holds the built
+bridge): subprocesses import the same one."""
 
 
 def _files(folder: Path) -> list[str]:
@@ -25,7 +30,7 @@ def test_synth_identify_replay_write_only_their_outputs(tmp_path):
     tmp, home, work = (tmp_path / name for name in ("tmp", "home", "work"))
     for folder in (tmp, home, work):
         folder.mkdir()
-    env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "PYTHONPATH": str(REPO),
+    env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "PYTHONPATH": PINID_HOME,
            "TMPDIR": str(tmp), "HOME": str(home), "PYTHONWARNINGS": "ignore"}
     commands = [
         ["synth", "--participant", "F1", "--duration", "2", "-o", "trial.json"],

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 import umsgpack
 
+import pinid
 from pinid.anthropometry import table1_participant
 from pinid.errors import InputError, PinidError
 from pinid.replay import (
@@ -44,6 +45,9 @@ def main(argv: list[str]) -> int:
     return pinid_main(["replay", *argv])
 
 REPO = Path(__file__).resolve().parent.parent
+PINID_HOME = str(Path(pinid.__file__).resolve().parents[1])
+"""Where the pinid under test lives (the installed copy, or a source tree that holds the built
+bridge): subprocesses import the same one."""
 CHROMIUM = shutil.which("chromium") or (
     "/usr/bin/chromium" if Path("/usr/bin/chromium").exists() else None)
 needs_chromium = pytest.mark.skipif(
@@ -279,9 +283,9 @@ def test_live_viewer_serves_on_localhost_and_exits_cleanly(files):
 def test_live_viewer_cli_stops_cleanly(files, stop):
     """Ctrl-C (SIGINT to the whole process group, as a terminal does) or SIGTERM."""
     psutil = pytest.importorskip("psutil")
-    command = [sys.executable, "-u", "-m", "pinid.cli", "replay",
+    command = [sys.executable, "-P", "-u", "-m", "pinid.cli", "replay",
                str(files["folder"] / "trial.json"), "--serve"]
-    env = {"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin", "PYTHONWARNINGS": "ignore"}
+    env = {"PYTHONPATH": PINID_HOME, "PATH": "/usr/bin:/bin", "PYTHONWARNINGS": "ignore"}
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                env=env, text=True, start_new_session=True)
     try:
@@ -471,6 +475,6 @@ def test_replays_trial_and_result_objects_like_their_files(files):
 def test_import_pinid_replay_does_not_load_meshcat():
     code = ("import sys, pinid.replay; "
             "print(sorted(m for m in ('meshcat', 'zmq', 'tornado') if m in sys.modules))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env={**os.environ, "PYTHONPATH": str(REPO)}, check=True).stdout
+    out = subprocess.run([sys.executable, "-P", "-c", code], capture_output=True, text=True,
+                         env={**os.environ, "PYTHONPATH": PINID_HOME}, check=True).stdout
     assert out.strip() == "[]", out
