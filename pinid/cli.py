@@ -189,9 +189,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     from .replay import add_replay_parser
     from .slip.cli import add_slip_parser
+    from .study.cli import add_study_parser
 
     add_replay_parser(commands)
     add_slip_parser(commands)
+    add_study_parser(commands)
 
     demo = commands.add_parser("demo", help="run the whole pipeline on a synthetic participant")
     demo.add_argument("--out-dir", default="pinid-demo", metavar="DIR",
