@@ -10,8 +10,8 @@ import threading
 
 import numpy as np
 import pytest
-
 from _study_data import fabricated_trial
+
 from pinid.study import pipeline, table1_study
 from pinid.study.plan import make_plan
 from pinid.study.runner import run_study

@@ -154,9 +154,10 @@ def swing_orders_figure(orders: pd.DataFrame):
             axis.plot(group["order"], 1000 * group[column], color="0.7", linewidth=0.8,
                       gid=f"{trial_id} {column}")
         summary = orders.groupby("order")[column].agg(["mean", "std"]).fillna(0.0)
-        axis.errorbar(summary.index, 1000 * summary["mean"], yerr=1000 * summary["std"],
-                      color="k", marker="o", capsize=3, gid=f"mean {column}",
-                      label="mean ± sd over trials")
+        bars = axis.errorbar(summary.index, 1000 * summary["mean"],
+                             yerr=1000 * summary["std"], color="k", marker="o", capsize=3,
+                             label="mean ± sd over trials")
+        bars.lines[0].set_gid(f"mean {column}")
         axis.set_xlabel("polynomial order")
         axis.set_ylabel("RMS of the fit (mm)")
         axis.set_title(f"swing path {title}")

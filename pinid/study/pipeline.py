@@ -86,7 +86,8 @@ def periodic_gait(spec: ParticipantSpec, speed_mps: float, method: str) -> dict[
     ``continuation``: pinid's default (continuation from slow walking plus a direct solve, the
     lower effort kept); ``direct``: one solve from a sinusoidal guess at the target speed.
     """
-    from pinid.periodic import periodic_gait as solve, solve_periodic_gait
+    from pinid.periodic import periodic_gait as solve
+    from pinid.periodic import solve_periodic_gait
 
     with gait_model(participant(spec)) as model:
         if method == "direct":
@@ -192,7 +193,8 @@ def solve_start(study: Study, trial, period: Period, seed: int) -> dict[str, Any
     pinid's solve_start records a solver failure as a start of status ``failed``; anything
     else that goes wrong (bad period, bad settings) raises.
     """
-    from pinid.identification import resolve_swing_path, solve_start as solve
+    from pinid.identification import resolve_swing_path
+    from pinid.identification import solve_start as solve
 
     cpu_start = time.process_time()
     window = crop(trial, period)

@@ -16,11 +16,10 @@ from pinid.errors import InputError
 
 from . import figures, pipeline, tables
 from .results import StudyResults, load_results
-from .spec import GAIN_NAMES
 
 
 def _write_csv(table: pd.DataFrame, path: Path, index: bool = True) -> Path:
-    return pipeline.write_text_atomic(path, table.to_csv(index=index, float_format="%.6g"))
+    return pipeline.write_text_atomic(path, table.to_csv(index=index))
 
 
 def _save_png(figure, path: Path) -> Path:
@@ -37,14 +36,19 @@ def _save_png(figure, path: Path) -> Path:
     return path
 
 
-class _Index:
-    """Collects the report's sections and writes index.md last."""
+class Report:
+    """A report being written: each table and figure is saved as it is added (and kept in
+    ``tables`` and ``figures`` by name); :meth:`write` writes index.md last."""
 
     def __init__(self, folder: Path, title: str):
         self.folder, self.lines = folder, [f"# {title}", ""]
+        self.tables: dict[str, pd.DataFrame] = {}
+        self.figures: dict[str, object] = {}
+        self.index_path = folder / "index.md"
 
     def table(self, name: str, caption: str, table: pd.DataFrame, digits=3, suffix="",
               index=True) -> None:
+        self.tables[name] = table
         _write_csv(table, self.folder / f"{name}.csv", index)
         text = f"{caption}\n\n" + tables.markdown(table, digits, suffix, index)
         pipeline.write_text_atomic(self.folder / f"{name}.md", f"# {text}")
@@ -52,6 +56,7 @@ class _Index:
                        f"Files: [{name}.csv]({name}.csv), [{name}.md]({name}.md)", ""]
 
     def figure(self, name: str, caption: str, figure, data: list[str] = ()) -> None:
+        self.figures[name] = figure
         _save_png(figure, self.folder / f"{name}.png")
         links = "".join(f", [{d}]({d})" for d in data)
         self.lines += [f"## {caption}", "", f"![{caption}]({name}.png)", "",
@@ -61,7 +66,7 @@ class _Index:
         self.lines += [text, ""]
 
     def write(self) -> Path:
-        return pipeline.write_text_atomic(self.folder / "index.md", "\n".join(self.lines))
+        return pipeline.write_text_atomic(self.index_path, "\n".join(self.lines))
 
 
 def _figure_trial(results: StudyResults, wanted: str | None) -> pd.Series | None:
@@ -79,7 +84,7 @@ def _figure_trial(results: StudyResults, wanted: str | None) -> pd.Series | None
     return ordered.iloc[(len(ordered) - 1) // 2]  # the median R²
 
 
-def _paper_tables(results: StudyResults, index: _Index) -> None:
+def _paper_tables(results: StudyResults, index: Report) -> None:
     index.table("table2_best_r2", "Table 2: best R² of the six leg joint angles per trial "
                 "(N/A: no start converged)", tables.table2_best_r2(results))
     index.table("table3_similar_best", "Table 3: number of similar-best starts (converged, "
@@ -94,7 +99,7 @@ def _paper_tables(results: StudyResults, index: _Index) -> None:
                     "linearised standard errors)", recovery, digits=4, index=False)
 
 
-def _trial_figures(results: StudyResults, index: _Index, wanted: str | None) -> None:
+def _trial_figures(results: StudyResults, index: Report, wanted: str | None) -> None:
     chosen = _figure_trial(results, wanted)
     if chosen is None:
         index.note("Figs. 2 and 4: no converged start on period 1 of the chosen trial.")
@@ -118,7 +123,7 @@ def _trial_figures(results: StudyResults, index: _Index, wanted: str | None) -> 
                  "foot placement", figure, ["fig4_swing_path.csv"])
 
 
-def _gain_figures(results: StudyResults, index: _Index) -> None:
+def _gain_figures(results: StudyResults, index: Report) -> None:
     period1 = results.trials[results.trials["period"] == 1]
     truths = {t: results.truth(t) for t in period1["trial_id"]}
     gains = period1[["trial_id", "participant", "sex", "speed_mps", "mean_similar_P1",
@@ -136,7 +141,7 @@ def _gain_figures(results: StudyResults, index: _Index) -> None:
         index.note("Fig. 3: no trial has a converged start on period 1.")
 
 
-def _swing_orders(results: StudyResults, index: _Index) -> None:
+def _swing_orders(results: StudyResults, index: Report) -> None:
     rows = []
     for trial_id in results.plan["trials"]:
         if not results.has_trial(trial_id):
@@ -154,7 +159,7 @@ def _swing_orders(results: StudyResults, index: _Index) -> None:
                  ["fig5_swing_orders.csv"])
 
 
-def _periods(results: StudyResults, index: _Index) -> None:
+def _periods(results: StudyResults, index: Report) -> None:
     if len(results.study.periods) < 2:
         index.note("S5: the study identifies one period only (no cross-check).")
         return
@@ -175,10 +180,16 @@ def write_report(results_dir: str | Path, report_dir: str | Path,
     """Write the report of the study under ``results_dir`` into ``report_dir``; returns the
     path of its index.md. ``figure_trial``: the trial of Figs. 2 and 4 (default: the trial
     of median best R² among those with a converged start)."""
+    return build_report(results_dir, report_dir, figure_trial).index_path
+
+
+def build_report(results_dir: str | Path, report_dir: str | Path,
+                 figure_trial: str | None = None) -> Report:
+    """:func:`write_report`, returning the :class:`Report` (its tables and figures)."""
     results = load_results(results_dir)
     folder = Path(report_dir)
     folder.mkdir(parents=True, exist_ok=True)
-    index = _Index(folder, f"Study {results.study.name}")
+    index = Report(folder, f"Study {results.study.name}")
     starts = results.starts
     counts = starts["status"].value_counts().to_dict()
     index.note(f"{len(results.study.trials)} trials × {len(results.study.periods)} periods × "
@@ -195,5 +206,5 @@ def write_report(results_dir: str | Path, report_dir: str | Path,
     if len(failed):
         index.table("failures", "Failed starts", failed[
             ["trial_id", "period", "start", "seed", "status", "message"]], index=False)
-    _ = GAIN_NAMES
-    return index.write()
+    index.write()
+    return index

@@ -152,7 +152,7 @@ def _run(client, plan: Plan, store: ResultStore, todo: list[StartTask], summary:
     try:
         for future in as_completed(futures):
             kind, key, context = submitted[future.key]
-            _record(future, kind, key, context, store, summary, plan)
+            _record(future, kind, key, context, store, summary, sources)
             future.release()
             if kind == "starts":
                 bar.update()
@@ -162,7 +162,7 @@ def _run(client, plan: Plan, store: ResultStore, todo: list[StartTask], summary:
 
 
 def _record(future, kind: str, key: str, context: dict, store: ResultStore,
-            summary: RunSummary, plan: Plan) -> None:
+            summary: RunSummary, sources: dict[str, Any]) -> None:
     """Write a finished task's result, or its failure, under the store."""
     if future.status == "finished":
         result = future.result()
@@ -178,8 +178,7 @@ def _record(future, kind: str, key: str, context: dict, store: ResultStore,
     error = future.exception()
     task = {"periodic": "periodic gait", "trials": "trial", "starts": "start"}[kind]
     if kind == "starts":
-        trial_key = plan.trials[context["trial_id"]].key
-        if store.has("failures", trial_key):
+        if getattr(sources[context["trial_id"]], "status", None) == "error":
             context = context | {"cause": "its trial failed"}
         summary.failed += 1
         summary.failures.append({"key": key, "error_type": type(error).__name__,

@@ -62,7 +62,7 @@ def recovery_table(results: StudyResults, period: int = 1) -> pd.DataFrame:
     trials = results.trials
     for _, row in trials[trials["period"] == period].iterrows():
         truth = results.truth(row["trial_id"])
-        if not truth or row.get("best_key") is None:
+        if not truth or pd.isna(row.get("best_key")):
             continue
         for gain in GAIN_NAMES:
             value, error = float(row[gain]), row[f"SE_{gain}"]
