@@ -152,3 +152,30 @@ def test_keys_change_with_what_determines_the_result_and_only_that():
         seeds[(s.trial_id, s.period_index)].append(s.seed)
     assert seeds[("F1_0.8", 0)] == seeds[("F1_0.8", 2)]
     assert paper_periods(2.0) == (Period(0, 2), Period(0, 4), Period(4, 6))
+
+
+def test_the_cli_writes_a_study_and_names_bad_input_in_one_line(tmp_path, capsys):
+    from pinid.cli import main
+
+    assert main(["study", "init", "--participants", "F1", "--speeds", "1.2", "--no-periods",
+                 "--starts", "3", "-o", str(tmp_path / "s.toml")]) == 0
+    assert "1 trials × 1 periods × 3 starts = 3 starts" in capsys.readouterr().out
+    assert load_study(tmp_path / "s.toml").starts == 3
+    assert main(["study", "init", "--participants", "X1", "-o", str(tmp_path / "x.toml")]) == 2
+    assert "participants: 'X1' is not in Table 1" in capsys.readouterr().err
+    assert main(["study", "run", str(tmp_path / "none.toml"), "--out", str(tmp_path)]) == 2
+    assert "none.toml does not exist" in capsys.readouterr().err
+    assert main(["study", "report", str(tmp_path), "-o", str(tmp_path / "r")]) == 2
+    assert "holds no study results" in capsys.readouterr().err
+
+
+def test_the_cli_imports_no_dask_matplotlib_or_pandas():
+    import subprocess
+    import sys
+
+    code = ("import sys, pinid.cli; pinid.cli.build_parser(); "
+            "print(sorted(m for m in ('dask', 'distributed', 'matplotlib', 'pandas') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"

@@ -95,7 +95,8 @@ def _trial_key(study: Study, trial: TrialSpec, periodic_key: str | None) -> str:
                         "periodic": periodic_key, "participant": trial.participant,
                         "gains": trial.gains, "seed": trial.seed,
                         "duration_s": study.duration_s, "noise_deg": study.noise_deg,
-                        "belt_std_mps": study.belt_std_mps, "backend": study.backend})
+                        "belt_std_mps": study.belt_std_mps, "backend": study.backend,
+                        "ipopt_expand": study.ipopt_expand})
 
 
 def identification_payload(study: Study) -> dict[str, Any]:

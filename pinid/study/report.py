@@ -125,20 +125,18 @@ def _trial_figures(results: StudyResults, index: Report, wanted: str | None) -> 
 
 def _gain_figures(results: StudyResults, index: Report) -> None:
     period1 = results.trials[results.trials["period"] == 1]
+    if "mean_similar_P1" not in period1:
+        index.note("Fig. 3: no trial has a converged start on period 1.")
+        return
     truths = {t: results.truth(t) for t in period1["trial_id"]}
     gains = period1[["trial_id", "participant", "sex", "speed_mps", "mean_similar_P1",
-                     "mean_similar_P2"]] if "mean_similar_P1" in period1 else None
-    if gains is not None:
-        gains = gains.assign(**{f"truth_{g}": [truths[t][g] if truths.get(t) else math.nan
-                                               for t in gains["trial_id"]]
-                                for g in ("P1", "P2")})
-        _write_csv(gains, index.folder / "fig3_gains.csv", index=False)
-        index.figure("fig3_gains_vs_speed", "Fig. 3: P1 and P2 against speed (filled: "
-                     "identified, hollow: truth; triangles male, circles female)",
-                     figures.gains_vs_speed_figure(period1.assign(best_key=period1.get(
-                         "best_key")), truths), ["fig3_gains.csv"])
-    else:
-        index.note("Fig. 3: no trial has a converged start on period 1.")
+                     "mean_similar_P2"]]
+    gains = gains.assign(**{f"truth_{g}": [truths[t][g] if truths.get(t) else math.nan
+                                           for t in gains["trial_id"]] for g in ("P1", "P2")})
+    _write_csv(gains, index.folder / "fig3_gains.csv", index=False)
+    index.figure("fig3_gains_vs_speed", "Fig. 3: P1 and P2 against speed (filled: "
+                 "identified, hollow: truth; triangles male, circles female)",
+                 figures.gains_vs_speed_figure(period1, truths), ["fig3_gains.csv"])
 
 
 def _swing_orders(results: StudyResults, index: Report) -> None:

@@ -10,7 +10,8 @@ Layout (every section but ``participants``/``trials`` has defaults; units in the
                        and pinid's identification settings (torque_knot_interval,
                        contact_constraints, contact_margin_bw, torque_rate_weight, homotopy, …)
     [synthesis]        duration_s (length of each synthetic trial), noise_deg, belt_std_mps,
-                       periodic_gait ("continuation" or "direct")
+                       periodic_gait ("continuation" or "direct"), ipopt_expand (IPOPT on one
+                       expanded SX graph, default; false: the MX graph, as ``pinid synth``)
     periods = [{start_s, end_s}, …]   windows of each trial that are identified; the first is
                        the main data (Tables 2–5, Figs 2–4), the others the S5 cross-check
     [participants.NAME] sex, height_m, mass_kg, optional segment_lengths_m
@@ -122,6 +123,7 @@ class Study:
     noise_deg: float = 0.5
     belt_std_mps: float = 0.1
     periodic_gait: str = "continuation"
+    ipopt_expand: bool = True
     periods: tuple[Period, ...] = (Period(0.0, 10.0),)
 
     @property
@@ -139,7 +141,8 @@ class Study:
                                **self.identification},
             "synthesis": {"duration_s": self.duration_s, "noise_deg": self.noise_deg,
                           "belt_std_mps": self.belt_std_mps,
-                          "periodic_gait": self.periodic_gait},
+                          "periodic_gait": self.periodic_gait,
+                          "ipopt_expand": self.ipopt_expand},
             "periods": [{"start_s": p.start_s, "end_s": p.end_s} for p in self.periods],
             "participants": {n: p.to_dict() for n, p in self.participants.items()},
             "trials": [t.to_dict(relative_to) for t in self.trials],
@@ -291,7 +294,11 @@ def study_from_dict(data: dict, folder: Path = Path(".")) -> Study:
     synthesis = _table(data, "synthesis")
     _known(head, "study", ("name", "seed", "starts"))
     _known(solver, "solver", ("backend", "options"))
-    _known(synthesis, "synthesis", ("duration_s", "noise_deg", "belt_std_mps", "periodic_gait"))
+    _known(synthesis, "synthesis", ("duration_s", "noise_deg", "belt_std_mps", "periodic_gait",
+                                    "ipopt_expand"))
+    expand = synthesis.get("ipopt_expand", True)
+    if not isinstance(expand, bool):
+        raise InputError("synthesis.ipopt_expand", f"{expand!r} is not a bool", "true or false")
     options = solver.get("options", {})
     if not isinstance(options, dict):
         raise InputError("solver.options", "is not a table", "option = value, …")
@@ -333,7 +340,7 @@ def study_from_dict(data: dict, folder: Path = Path(".")) -> Study:
                              0.0, 0.5, "m/s"),
         periodic_gait=_choice("synthesis.periodic_gait",
                               synthesis.get("periodic_gait", "continuation"), PERIODIC_METHODS),
-        periods=periods)
+        ipopt_expand=expand, periods=periods)
 
 
 def load_study(path: str | Path) -> Study:
