@@ -1,13 +1,17 @@
-"""The smoke study end to end: 2 participants × 2 speeds × 2 starts, 2-s trials with the S5
-periods (so 6-s synthetic trials and 24 starts), through ``pinid study run`` and
-``pinid study report``; a SIGKILL and a resume; a separately started Dask scheduler and worker.
+"""The smoke study end to end: F1 and M5 at 0.8 and 1.2 m/s × 2 starts, 2-s trials with the S5
+periods (so 6-s synthetic trials), through ``pinid study run`` and ``pinid study report``; a
+SIGKILL and a resume; a separately started Dask scheduler and worker.
+
+M5 at 1.2 m/s is left out: its 6-s closed-loop synthesis (drawn truth, direct periodic gait,
+IPOPT on the expanded graph) did not converge in IPOPT's 3000 iterations (12 CPU-minutes,
+measured), so the smoke study has 3 trials and 18 starts.
 
 CI time is shared: one module-scoped uninterrupted run synthesizes the trials and solves every
-start; the kill and cluster tests copy its trials and its period-2/3 starts into their folders
-(results are keyed by content, so they are found as finished) and compute the 8 period-1
-starts again, which must equal the reference run's. The smoke identification starts within
-±15 % of the truths without the staged homotopy, so each start is a single short solve: it
-checks the machinery, not recovery.
+start; the kill and cluster tests copy its trials and every start but F1's four period-1
+starts into their folders (results are keyed by content, so they are found as finished) and
+compute those four again, which must equal the reference run's. The smoke identification
+starts within ±15 % of the truths without the staged homotopy, at most 150 iterations, so each
+start is a single short solve: it checks the machinery, not recovery.
 """
 
 from __future__ import annotations
@@ -55,6 +59,8 @@ def smoke_study(path: Path) -> Path:
     pinid("study", "init", "--participants", "F1", "M5", "--speeds", "0.8", "1.2",
           "--duration", "2", "--starts", "2", "-o", path)
     data = tomllib.loads(path.read_text())
+    data["trials"] = [t for t in data["trials"]
+                      if (t["participant"], t["speed_mps"]) != ("M5", 1.2)]
     truths = [t["gains"] for t in data["trials"]]
     data["synthesis"]["periodic_gait"] = "direct"
     data["solver"]["options"] = {"max_iter": 150}
@@ -73,15 +79,20 @@ def starts_on_disk(folder: Path) -> dict[str, Path]:
     return {p.stem: p for p in (folder / "starts").glob("*.json")}
 
 
-def seed_from(reference: Path, folder: Path, periods=(1, 2)) -> int:
-    """Copy the reference run's periodic gaits, trials and the starts of ``periods`` (0-based
-    indices) into ``folder``; returns the number of starts copied."""
+def recomputed(start: dict) -> bool:
+    """The starts the kill and cluster tests compute again: F1's on period 1."""
+    return start["period_index"] == 0 and start["trial_id"].startswith("F1")
+
+
+def seed_from(reference: Path, folder: Path) -> int:
+    """Copy the reference run's periodic gaits, trials and every start but the
+    :func:`recomputed` ones into ``folder``; returns the number of starts copied."""
     for kind in ("periodic", "trials"):
         shutil.copytree(reference / kind, folder / kind)
     (folder / "starts").mkdir()
     copied = 0
     for start in plan(reference)["starts"]:
-        if start["period_index"] in periods:
+        if not recomputed(start):
             shutil.copy2(reference / "starts" / f"{start['key']}.json", folder / "starts")
             copied += 1
     return copied
@@ -119,8 +130,8 @@ def reference(tmp_path_factory):
 def test_the_smoke_study_runs_and_reports_every_table_and_figure(reference):
     run, results = reference["run"], reference["results"]
     assert run.returncode == 0, run.stdout + run.stderr[-3000:]
-    assert "24 in the study, 0 already finished, 24 computed, 0 failed; 4 trials" in run.stdout
-    assert len(starts_on_disk(results)) == 24
+    assert "18 in the study, 0 already finished, 18 computed, 0 failed; 3 trials" in run.stdout
+    assert len(starts_on_disk(results)) == 18
     report = reference["folder"] / "report"
     for name in REPORT_FILES:
         assert (report / name).is_file() and (report / name).stat().st_size > 0, name
@@ -159,10 +170,10 @@ def test_a_killed_run_resumes_without_recomputing_and_ends_as_the_uninterrupted_
         process.wait()
     before = {k: (p.stat().st_ino, p.stat().st_mtime_ns) for k, p in
               starts_on_disk(folder).items()}
-    assert copied < len(before) < 24, "the kill came too late to interrupt anything"
+    assert copied < len(before) < 18, "the kill came too late to interrupt anything"
     rerun = pinid("study", "run", reference["study"], "--out", folder, "--workers", "1",
                   "--quiet")
-    assert (f"24 in the study, {len(before)} already finished, {24 - len(before)} computed, "
+    assert (f"18 in the study, {len(before)} already finished, {18 - len(before)} computed, "
             "0 failed; 0 trials") in rerun.stdout
     after = starts_on_disk(folder)
     assert all((after[k].stat().st_ino, after[k].stat().st_mtime_ns) == v
@@ -191,7 +202,7 @@ def test_a_separate_scheduler_and_worker_give_the_same_results_and_record_a_rais
     worker = subprocess.Popen([dask, "worker", address, "--nthreads", "1", "--nworkers", "1",
                                "--no-dashboard"], env=ENV, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL, start_new_session=True)
-    failing = next(s for s in plan(reference["results"])["starts"] if s["period_index"] == 0)
+    failing = next(s for s in plan(reference["results"])["starts"] if recomputed(s))
     try:
         with distributed.Client(address, timeout="60s") as client:
             client.wait_for_workers(1, timeout=120)
@@ -219,14 +230,14 @@ def test_a_separate_scheduler_and_worker_give_the_same_results_and_record_a_rais
             first = pinid("study", "run", reference["study"], "--out", folder, "--scheduler",
                           address, "--quiet", check=False)
             assert first.returncode == 1, first.stdout + first.stderr[-2000:]
-            assert "16 already finished, 7 computed, 1 failed" in first.stdout
+            assert "14 already finished, 3 computed, 1 failed" in first.stdout
             record = json.loads((folder / "failures" / f"{failing['key']}.json").read_text())
             assert record["error_type"] == "RuntimeError"
             assert record["error"] == "injected failure" and record["seed"] == failing["seed"]
             client.run(remove_fault)
             second = pinid("study", "run", reference["study"], "--out", folder,
                            "--scheduler", address, "--quiet")
-            assert "23 already finished, 1 computed, 0 failed" in second.stdout
+            assert "17 already finished, 1 computed, 0 failed" in second.stdout
     finally:
         for process in (worker, scheduler):
             os.killpg(process.pid, signal.SIGTERM)

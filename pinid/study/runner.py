@@ -149,10 +149,11 @@ def _run(client, plan: Plan, store: ResultStore, todo: list[StartTask], summary:
             "start_index": start.start_index, "seed": start.seed})
         futures.append(future)
     bar = _progress_bar(summary, progress)
+    failed_trials: set[str] = set()
     try:
         for future in as_completed(futures):
             kind, key, context = submitted[future.key]
-            _record(future, kind, key, context, store, summary, sources)
+            _record(future, kind, key, context, store, summary, failed_trials)
             future.release()
             if kind == "starts":
                 bar.update()
@@ -162,7 +163,7 @@ def _run(client, plan: Plan, store: ResultStore, todo: list[StartTask], summary:
 
 
 def _record(future, kind: str, key: str, context: dict, store: ResultStore,
-            summary: RunSummary, sources: dict[str, Any]) -> None:
+            summary: RunSummary, failed_trials: set[str]) -> None:
     """Write a finished task's result, or its failure, under the store."""
     if future.status == "finished":
         result = future.result()
@@ -177,8 +178,10 @@ def _record(future, kind: str, key: str, context: dict, store: ResultStore,
         return
     error = future.exception()
     task = {"periodic": "periodic gait", "trials": "trial", "starts": "start"}[kind]
-    if kind == "starts":
-        if getattr(sources[context["trial_id"]], "status", None) == "error":
+    if kind != "starts":  # a periodic gait's or trial's failure fails the trial's starts
+        failed_trials.add(context["trial_id"])
+    else:
+        if context["trial_id"] in failed_trials:
             context = context | {"cause": "its trial failed"}
         summary.failed += 1
         summary.failures.append({"key": key, "error_type": type(error).__name__,
