@@ -169,11 +169,13 @@ def test_the_cli_writes_a_study_and_names_bad_input_in_one_line(tmp_path, capsys
     assert "holds no study results" in capsys.readouterr().err
 
 
-def test_the_cli_imports_no_dask_matplotlib_or_pandas():
+def test_the_study_package_and_its_cli_import_no_dask_matplotlib_or_pandas():
     import subprocess
     import sys
 
-    code = ("import sys, pinid.cli; pinid.cli.build_parser(); "
+    # (pinid.cli as a whole imports pandas through the SLIP pipeline's libraries)
+    code = ("import sys, argparse, pinid.study, pinid.study.cli; "
+            "pinid.study.cli.add_study_parser(argparse.ArgumentParser().add_subparsers()); "
             "print(sorted(m for m in ('dask', 'distributed', 'matplotlib', 'pandas') "
             "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
