@@ -156,8 +156,10 @@ def test_a_killed_run_resumes_without_recomputing_and_ends_as_the_uninterrupted_
         reference, tmp_path):
     folder = tmp_path / "results"
     copied = seed_from(reference["results"], folder)
+    (tmp_path / "tmp").mkdir()  # a SIGKILL leaves the task's temporary URDF folder behind
     process = subprocess.Popen([*PINID, "study", "run", str(reference["study"]), "--out",
-                                str(folder), "--workers", "1", "--quiet"], env=ENV,
+                                str(folder), "--workers", "1", "--quiet"],
+                               env=ENV | {"TMPDIR": str(tmp_path / "tmp")},
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                start_new_session=True)
     try:
