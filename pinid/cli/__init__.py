@@ -41,7 +41,8 @@ def build_parser() -> argparse.ArgumentParser:
     """The ``pinid`` argument parser with every sub-command."""
     parser = Parser(
         prog="pinid", description="pinid: identify how people control their walking (URDF from "
-        "anthropometry, synthetic trials, controller identification, replay, SLIP study).")
+        "anthropometry, synthetic trials, controller identification, replay, measured data, "
+        "studies, SLIP step-to-step identification).")
     subcommands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for command in COMMANDS:
         command.add_parser(subcommands)
