@@ -64,10 +64,19 @@ from .model import GaitModel
 from .phases import PhaseSchedule, Swing, phase_schedule
 from .swing_path import SwingPath
 
-DEFAULT_CUTOFF_HZ = 6.0
-"""Low-pass (Hz) of the angles before differencing: the identification's stage-0 cutoff."""
+DEFAULT_CUTOFF_HZ = 4.0
+"""Low-pass (Hz) of the angles before differencing. Measured on a 6-s synthetic trial
+(1.80 m, 1.2 m/s, 0.5° noise), ``"path"`` method: P1 / P2 errors +8 / −8 % at 3 Hz, +10 / −6 %
+at 4 Hz, +18 / −10 % at 6 Hz (the stage-0 cutoff), +39 / −19 % at 12 Hz."""
+DEFAULT_METHOD = "path"
 FOOT_PLACEMENT_METHODS = ("heel_strike", "path")
 MIN_STEPS = 3
+PD_MIN_R2 = 0.5
+"""Below this share of the swing torques' variance explained, the PD least squares is not
+trusted and the start takes :data:`PD_FALLBACK` (see :func:`informed_gains`)."""
+PD_FALLBACK = {"Kp_hip": math.sqrt(500.0 * 5000.0), "Kd_hip": math.sqrt(100.0 * 1000.0),
+               "Kp_knee": math.sqrt(500.0 * 5000.0), "Kd_knee": math.sqrt(100.0 * 1000.0)}
+"""Geometric centre of the default PD bounds (N m/rad, N m s/rad): no information."""
 
 
 @dataclass(frozen=True)
@@ -153,8 +162,9 @@ def _swing_nodes(schedule: PhaseSchedule) -> list[tuple[Swing, np.ndarray]]:
 
 
 def foot_placement_rows(model: GaitModel, schedule: PhaseSchedule, q: np.ndarray,
-                        v: np.ndarray, method: str = "heel_strike",
-                        swing_path: SwingPath | None = None):
+                        v: np.ndarray, method: str = DEFAULT_METHOD,
+                        swing_path: SwingPath | None = None,
+                        tau_window: tuple[float, float] = (0.0, 1.0)):
     """Design matrix (rows × 2) and target (rows) of the P1, P2 least squares; see the module.
 
     ``method`` ``"heel_strike"``: one row per swing, at its heel-strike node; ``"path"``: one
@@ -179,6 +189,10 @@ def foot_placement_rows(model: GaitModel, schedule: PhaseSchedule, q: np.ndarray
             target.append(swing_x + pelvis_x)  # swing ankle relative to the stance ankle
         else:
             tau = (nodes - swing.start) / (swing.end - swing.start)
+            inside = (tau >= tau_window[0]) & (tau <= tau_window[1])
+            nodes, tau = nodes[inside], tau[inside]
+            pelvis_x, pelvis_xdot = -ankles[st, nodes], -ankles[2 + st, nodes]
+            swing_x = ankles[sw, nodes]
             phase = omega0 * (swing.end - nodes) * schedule.h_s
             shape = np.asarray(swing_path.shape(tau)[0], float)
             grow = shape * np.exp(phase)
@@ -193,10 +207,14 @@ def foot_placement_rows(model: GaitModel, schedule: PhaseSchedule, q: np.ndarray
 
 
 def estimate_foot_placement(model: GaitModel, schedule: PhaseSchedule, q: np.ndarray,
-                            v: np.ndarray, method: str = "heel_strike",
-                            swing_path: SwingPath | None = None) -> FootPlacementEstimate:
-    """P1, P2 by least squares of the measured foot placements (module docstring, Eq. 3)."""
-    design, target, owner = foot_placement_rows(model, schedule, q, v, method, swing_path)
+                            v: np.ndarray, method: str = DEFAULT_METHOD,
+                            swing_path: SwingPath | None = None,
+                            tau_window: tuple[float, float] = (0.0, 1.0)
+                            ) -> FootPlacementEstimate:
+    """P1, P2 by least squares of the measured foot placements (module docstring, Eq. 3);
+    ``tau_window`` limits the ``"path"`` rows to swing nodes with τ inside it."""
+    design, target, owner = foot_placement_rows(model, schedule, q, v, method, swing_path,
+                                                tau_window)
     steps = len(np.unique(owner))
     if steps < MIN_STEPS:
         raise InputError("trial.events", f"give {steps} complete swings",
@@ -289,10 +307,16 @@ def inverse_dynamics_torques(model: GaitModel, trial, q: np.ndarray,
 
 def informed_gains(trial, model: GaitModel, swing_path: SwingPath,
                    tau: np.ndarray | None = None, motion: tuple | None = None,
-                   cutoff_hz: float = DEFAULT_CUTOFF_HZ, method: str = "heel_strike",
+                   cutoff_hz: float = DEFAULT_CUTOFF_HZ, method: str = DEFAULT_METHOD,
                    gain_bounds: dict | None = None) -> InformedStart:
     """The informed start of ``trial``: P1, P2 from the foot placements, then the swing PD
     gains from the torques (module docstring), all within the gain bounds.
+
+    Where the PD fit explains less than :data:`PD_MIN_R2` of a joint's swing torques (on
+    0.5°-noise data it explains almost none: tracking errors of about a degree are not
+    resolved by low-passed angles, and their inverse-dynamics torques are off by about the
+    torques' own RMS), that joint's gains are :data:`PD_FALLBACK` (clipped into the bounds)
+    and ``diagnostics["pd_fallback"]`` names the joint.
 
     ``motion`` = (q, v), 9 × N each (default: :func:`smooth_motion` at ``cutoff_hz``);
     ``tau`` (6 × N, N m; default: inverse dynamics of that motion), e.g. the torques of an
@@ -311,8 +335,16 @@ def informed_gains(trial, model: GaitModel, swing_path: SwingPath,
     if tau is None:
         tau = inverse_dynamics_torques(model, trial, q, v)
     pd = estimate_pd_gains(model, schedule, swing_path, q, v, tau, p1, p2, bounds)
-    gains = Gains(P1=p1, P2=p2, **pd.gains)
-    return InformedStart(gains, placement, pd, {"cutoff_hz": cutoff_hz, "torques": source})
+    pd_gains, fallback = dict(pd.gains), []
+    for joint in ("hip", "knee"):
+        explained = 1.0 - (pd.residual_rms_nm[joint] / max(pd.torque_rms_nm[joint], 1e-12))**2
+        if explained < PD_MIN_R2:
+            fallback.append(joint)
+            for name in (f"Kp_{joint}", f"Kd_{joint}"):
+                pd_gains[name] = float(np.clip(PD_FALLBACK[name], *bounds[name]))
+    gains = Gains(P1=p1, P2=p2, **pd_gains)
+    return InformedStart(gains, placement, pd, {"cutoff_hz": cutoff_hz, "torques": source,
+                                                 "pd_fallback": fallback})
 
 
 def gain_errors_percent(gains: Gains, truth: dict) -> dict[str, float]:

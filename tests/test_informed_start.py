@@ -10,6 +10,7 @@ from pinid.controller import SwingController, ankle_relative_to_pelvis, swing_le
 from pinid.conventions import GRAVITY_MPS2
 from pinid.errors import InputError
 from pinid.informed_start import (
+    PD_FALLBACK,
     backward_velocities,
     estimate_foot_placement,
     estimate_pd_gains,
@@ -182,9 +183,16 @@ def test_informed_gains_on_constructed_motion_and_torques(model):
     trial = Trial(Participant(1.80, 75.0, "S1", "male"), time_s, np.full(len(time_s), 1.2),
                   q.T, events)
     start = informed_gains(trial, model, path, tau=tau, motion=(q, v))
-    estimate = estimate_foot_placement(model, schedule, q, v)
+    estimate = estimate_foot_placement(model, schedule, q, v, "path", path)
     assert start.gains.P1 == pytest.approx(np.clip(estimate.P1, -5, 5))
     assert start.summary()["torques"] == "given" and start.pd.nodes > 50
+    assert start.diagnostics["pd_fallback"] == []
+    # Torques that the tracking errors cannot explain (noise): the fallback replaces the fit.
+    noise = np.random.default_rng(5).normal(0.0, 30.0, tau.shape)
+    blind = informed_gains(trial, model, path, tau=noise, motion=(q, v))
+    assert blind.diagnostics["pd_fallback"] == ["hip", "knee"]
+    assert blind.gains.Kp_hip == pytest.approx(PD_FALLBACK["Kp_hip"])
+    assert blind.gains.Kd_knee == pytest.approx(PD_FALLBACK["Kd_knee"])
     with pytest.raises(InputError, match="motion"):
         informed_gains(trial, model, path, tau=tau, motion=(q[:, :-1], v[:, :-1]))
 
@@ -193,6 +201,6 @@ def test_too_few_swings_is_an_input_error(model):
     time_s, events, q = _walk(seconds=1.5)
     v = backward_velocities(q, time_s)
     with pytest.raises(InputError, match="swings"):
-        estimate_foot_placement(model, phase_schedule(time_s, events), q, v)
+        estimate_foot_placement(model, phase_schedule(time_s, events), q, v, "heel_strike")
     with pytest.raises(InputError, match="method"):
         estimate_foot_placement(model, phase_schedule(time_s, events), q, v, "decision")
