@@ -40,6 +40,21 @@ solved within the gain bounds (``scipy.optimize.lsq_linear``).
 
 Velocities come from backward differences of the low-passed angles, as the collocation's
 kinematic rows define them: raw 0.5° noise at 50 Hz would put about 0.5 m/s of noise on ẋ_p.
+
+Measured on a 6-s synthetic trial (1.80 m, 75 kg, 1.2 m/s, 0.5° noise, true gains known):
+
+- from the true motion, velocities and torques, P1, P2 by ``"heel_strike"`` come out +2.0 /
+  −1.7 % (PD tracking error at touchdown), by ``"path"`` +10 / −6 %; the PD least squares at
+  the true P1, P2 gives all four PD gains to 1e-9.
+- from the noisy angles, ``"heel_strike"`` fails (P1 +200 %): the model's velocities at the
+  touchdown node carry the impact transient (29 % of the knee velocity's power lies above
+  6 Hz), so the low-passed ẋ_p there is off by about 0.2 m/s, more than its step-to-step
+  spread (0.12 m/s), and x_p and ẋ_p are 0.94 correlated across steps. ``"path"`` at 4 Hz:
+  +10 / −6 % — the default.
+- the swing PD fit on noisy angles explains none of the inverse-dynamics torques (residual
+  above the torques' RMS, gains on the bounds), because tracking errors of about a degree
+  are not resolved by the data; the start then takes :data:`PD_FALLBACK`. From that start the
+  identification reached the truth's basin (``bench/basins.py``).
 """
 
 from __future__ import annotations
