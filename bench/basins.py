@@ -7,8 +7,9 @@ Each ``--trials`` entry is ``height_m:mass_kg:belt_speed_mps``; its synthetic tr
 loop with the default true gains, 0.5° noise, ``--seed``) is made once and cached as JSON in
 ``$PINID_BENCH_CACHE`` (default ``/tmp/pinid-bench``). Strategies:
 
-- ``informed``: the data-driven estimate of :mod:`pinid.informed_start`, then ``N − 1`` copies
-  perturbed around it (log-normal, 5 % on P1, P2 and 25 % on the PD gains, within the bounds);
+- ``informed``: the data-driven estimate of :mod:`pinid.identification.informed`, then
+  ``N − 1`` copies perturbed around it (``pinid.identification.perturbed_gains``: log-normal,
+  5 % on P1, P2 and 25 % on the PD gains, within the bounds);
 - ``random``: uniform within the gain bounds (the paper's protocol; seeds 1, 2, …);
 - ``truth``: the trial's true gains (a start in the truth's basin by construction);
 - ``wrong``: the slow tests' three starts 30–50 % off the truth.
@@ -38,9 +39,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from backends import Backend, get_backend  # noqa: E402
 from pinid import Participant  # noqa: E402
 from pinid.benchmark import cache_dir  # noqa: E402
-from pinid.controller import GAIN_BOUNDS, GAIN_NAMES, Gains  # noqa: E402
-from pinid.identification import fit_metrics, solve_start  # noqa: E402
-from pinid.informed_start import informed_gains  # noqa: E402
+from pinid.gains import GAIN_BOUNDS, GAIN_NAMES, Gains  # noqa: E402
+from pinid.identification import fit_metrics, perturbed_gains, solve_start  # noqa: E402
+from pinid.identification.informed import informed_gains  # noqa: E402
 from pinid.io.atomic import write_text_atomic  # noqa: E402
 from pinid.model import GaitModel  # noqa: E402
 from pinid.swing_path import SwingPath  # noqa: E402
@@ -48,9 +49,6 @@ from pinid.synthetic import make_synthetic_trial  # noqa: E402
 from pinid.trial import load_trial, save_trial  # noqa: E402
 
 STRATEGIES = ("informed", "random", "truth", "wrong")
-PERTURBATION = {"P1": 0.05, "P2": 0.05, "Kp_hip": 0.25, "Kd_hip": 0.25, "Kp_knee": 0.25,
-                "Kd_knee": 0.25}
-"""Relative log-normal spread of the informed start's perturbed copies."""
 WRONG_FACTORS = ((1.5, 0.5, 1.5, 0.7, 0.7, 1.4), (0.5, 1.5, 0.7, 1.4, 1.5, 0.7),
                  (1.4, 1.4, 0.6, 0.6, 1.3, 1.3))
 """The slow tests' wrong starts (tests/_identification_cases.py): factors on the truth."""
@@ -121,15 +119,7 @@ def start_gains(case: TrialCase, strategy: str, count: int, seed: int) -> list[G
         return [truth] * min(count, 1)
     if strategy == "wrong":
         return [Gains.from_array(truth.to_array() * np.array(f)) for f in WRONG_FACTORS[:count]]
-    rng = np.random.default_rng(seed)
-    first = case.informed.gains
-    starts = [first]
-    for _ in range(count - 1):
-        values = {n: float(np.clip(getattr(first, n) * np.exp(PERTURBATION[n]
-                                                              * rng.standard_normal()),
-                                   *GAIN_BOUNDS[n])) for n in GAIN_NAMES}
-        starts.append(Gains(**values))
-    return starts
+    return perturbed_gains(case.informed.gains, count, seed, GAIN_BOUNDS)
 
 
 def recovered(start: dict, truth: dict) -> bool:
@@ -151,8 +141,8 @@ def recovered(start: dict, truth: dict) -> bool:
 def run_start(case: TrialCase, strategy: str, seed: int, gains: Gains | None,
               options: dict) -> dict:
     backend = RecordingBackend(get_backend("ipopt", **options))
-    result = solve_start(case.trial, case.model, backend, case.path, seed,
-                         initial_gains=gains)
+    result = solve_start(case.trial, case.model, case.path, seed, initial_gains=gains,
+                         backend=backend)
     return {"trial": case.label, "strategy": strategy, "seed": seed,
             "initial_gains": result.initial_gains, "gains": result.gains,
             "standard_errors": result.gain_standard_errors, "status": result.status,

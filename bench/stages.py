@@ -4,7 +4,7 @@
         --start informed --variants default no-stage1 loose pivtol warm
 
 One :func:`pinid.identification.solve_start` per (trial, variant), from the same start gains
-(``informed``: :mod:`pinid.informed_start`; ``truth``; or ``wrong``: the slow tests' first
+(``informed``: :mod:`pinid.identification.informed`; ``truth``; or ``wrong``: the slow tests' first
 wrong start). Variants (combine them with ``+``, e.g. ``no-stage1+loose+pivtol``):
 
 - ``default``: today's three stages (open-loop fit, fixed gains, free gains), IPOPT tol 1e-8;
@@ -35,8 +35,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from basins import WRONG_FACTORS, make_case  # noqa: E402
 
 from backends import Backend, get_backend  # noqa: E402
-from pinid.controller import GAIN_NAMES, Gains  # noqa: E402
-from pinid.identification import IdentificationSettings, solve_start  # noqa: E402
+from pinid.gains import GAIN_NAMES, Gains  # noqa: E402
+from pinid.identification import StartStrategy, solve_start  # noqa: E402
 
 VARIANTS = ("default", "no-stage1", "loose", "pivtol", "warm", "unperturbed")
 LOOSE = {"tol": 1e-4, "acceptable_tol": 1e-3}
@@ -72,12 +72,12 @@ class StagedBackend(Backend):
 
 
 def variant_setup(variant: str):
-    """(settings, per-stage IPOPT options, warm) of a ``+``-joined variant name."""
+    """(start strategy, per-stage IPOPT options, warm) of a ``+``-joined variant name."""
     parts = set(variant.split("+"))
     unknown = parts - set(VARIANTS)
     if unknown:
         raise SystemExit(f"unknown variant {', '.join(sorted(unknown))}; known: {VARIANTS}")
-    settings = IdentificationSettings(
+    settings = StartStrategy(
         fixed_gain_stage="no-stage1" not in parts,
         state_perturbation_deg=0.0 if "unperturbed" in parts else 0.5)
     common = {"mumps_pivtol": 1e-8} if "pivtol" in parts else {}
@@ -113,8 +113,9 @@ def main() -> None:
     for case, variant in tqdm(jobs, desc="variants", unit="start"):
         settings, stages, warm = variant_setup(variant)
         backend = StagedBackend(stages, warm)
-        result = solve_start(case.trial, case.model, backend, case.path, 1,
-                             initial_gains=start_of(case, args.start), settings=settings)
+        result = solve_start(case.trial, case.model, case.path, 1,
+                             initial_gains=start_of(case, args.start), strategy=settings,
+                             backend=backend)
         rows.append((case, variant, result, backend.solves))
     truth_names = " ".join(f"{n:>7s}" for n in GAIN_NAMES)
     print(f"\nstart: {args.start}; gain change from 'default' in standard errors: {truth_names}")

@@ -17,5 +17,11 @@ def test_demo_writes_every_output(tmp_path):
         assert (folder / name).stat().st_size > 0, name
     result = json.loads((folder / "result.json").read_text())
     assert len(result["starts"]) == 2 and result["truth"]["gains"]["P1"] == 0.7
+    assert result["starts_from"] == "informed" and result["informed"]["gains"]
+    best, truth = result["best"], result["truth"]["gains"]
+    assert best is not None and best["status"] == "converged", result["starts"]
+    for name in ("P1", "P2"):
+        assert abs(best["gains"][name] - truth[name]) <= 0.02 * abs(truth[name]), (
+            name, best["gains"][name], truth[name])
     assert "truth" in out.stdout and "SLIP" in out.stdout
     assert (folder / "slip" / "slip_report" / "identified.json").exists()

@@ -162,3 +162,35 @@ def test_command_line_defaults_come_from_the_settings():
     paper = formulation_from_args(parser.parse_args(
         ["identify", "t.json", "--torque-knots", "1", "--no-contact-constraints", "-o", "r"]))
     assert paper.torque_knot_interval == 1 and paper.contact_margin_bw is None
+
+
+def test_start_gains_informed_random_and_truth(monkeypatch):
+    """The default starts are the informed estimate and copies perturbed around it; random
+    leaves the seeded uniform draw to each start; truth needs a trial that stores one."""
+    from types import SimpleNamespace
+
+    import pinid.identification.informed as informed
+    from pinid.cli.identify import STARTS_FROM as CLI_STARTS_FROM
+    from pinid.identification import STARTS_FROM, Formulation, start_gains
+
+    assert CLI_STARTS_FROM == STARTS_FROM
+    estimate = Gains(0.8, 0.9, 1200.0, 200.0, 900.0, 150.0)
+    monkeypatch.setattr(informed, "informed_gains", lambda *a, **k: SimpleNamespace(
+        gains=estimate, summary=lambda: {"gains": estimate.to_dict()}))
+    trial = SimpleNamespace(truth={"gains": Gains().to_dict()})
+    chosen, summary = start_gains(trial, None, None, 4, 7, "informed", Formulation())
+    assert chosen[0] == estimate and summary == {"gains": estimate.to_dict()}
+    again, _ = start_gains(trial, None, None, 4, 7, "informed", Formulation())
+    assert again == chosen and len({g.P1 for g in chosen}) == 4
+    bounds = Formulation().gain_bounds
+    for gains in chosen:
+        for name, (low, high) in bounds.items():
+            assert low <= getattr(gains, name) <= high
+        assert abs(gains.P1 / estimate.P1 - 1) < 0.25  # 5 % spread: 5 sigma
+    assert start_gains(trial, None, None, 3, 1, "random", Formulation()) == (None, None)
+    truth, _ = start_gains(trial, None, None, 2, 1, "truth", Formulation())
+    assert truth[0] == Gains()
+    with pytest.raises(InputError, match="truth"):
+        start_gains(SimpleNamespace(truth={}), None, None, 2, 1, "truth", Formulation())
+    with pytest.raises(InputError, match="starts_from"):
+        start_gains(trial, None, None, 2, 1, "sideways", Formulation())

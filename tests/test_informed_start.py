@@ -9,7 +9,7 @@ from pinid import Participant
 from pinid.controller import SwingController, ankle_relative_to_pelvis, swing_leg_ik
 from pinid.conventions import GRAVITY_MPS2
 from pinid.errors import InputError
-from pinid.informed_start import (
+from pinid.identification.informed import (
     PD_FALLBACK,
     backward_velocities,
     estimate_foot_placement,

@@ -8,7 +8,7 @@ the PD gains take the fallback. Making the trial takes about 2 CPU minutes.
 import pytest
 
 from pinid import Participant
-from pinid.informed_start import PD_FALLBACK, gain_errors_percent, informed_gains
+from pinid.identification.informed import PD_FALLBACK, gain_errors_percent, informed_gains
 from pinid.model import GaitModel
 from pinid.swing_path import SwingPath
 from pinid.synthetic import TRUE_GAINS, make_synthetic_trial

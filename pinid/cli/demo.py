@@ -13,6 +13,7 @@ from ..urdf import write_urdf
 DEMO_SPEED_MPS = 1.2
 DEMO_DURATION_S = 6.0
 DEMO_MAX_ITERATIONS = 500
+DEMO_STARTS = 2
 DEMO_PARTICIPANT = Participant(height_m=1.80, mass_kg=75.0, name="S1", sex="male")
 """A generic 1.80 m, 75 kg man (the body of the benchmark and of the S1 identification test)."""
 
@@ -32,7 +33,6 @@ def run_demo(out_dir: Path) -> dict:
     """Run the demo into ``out_dir`` and print what it does; returns the written paths."""
     from backends import get_backend
 
-    from ..gains import Gains
     from ..identification import format_identification, identify
     from ..model import GaitModel
     from ..periodic import periodic_gait
@@ -62,16 +62,12 @@ def run_demo(out_dir: Path) -> dict:
     trial_path = save_trial(made.trial, out_dir / "trial.json")
     print(f"   trial: {trial_path}")
 
-    truth = TRUE_GAINS
-    starts = [Gains(truth.P1 * 1.5, truth.P2 * 0.5, truth.Kp_hip * 1.5, truth.Kd_hip * 0.7,
-                    truth.Kp_knee * 0.7, truth.Kd_knee * 1.4),
-              Gains(1.0, 1.0, 2000.0, 300.0, 2000.0, 300.0)]
-    print(f"\n3. Identification, {len(starts)} starts (IPOPT): gains 30–50 % off the truth, "
-          "and capture-point theory (P1 = P2 = 1, mid-range PD)")
+    print(f"\n3. Identification, {DEMO_STARTS} starts (IPOPT): the gains estimated from the "
+          "data by least squares, and a copy perturbed around them")
     # capped so the demo stays within minutes; a capped start is reported as such
     backend = get_backend("ipopt", max_iter=DEMO_MAX_ITERATIONS)
-    result = identify(made.trial, backend=backend, starts=len(starts), seed=1, model=model,
-                      initial_gains=starts, progress=True, workers=2)
+    result = identify(made.trial, backend=backend, starts=DEMO_STARTS, seed=1, model=model,
+                      progress=True, workers=2)
     result.trial_file = str(trial_path.resolve())
     result_path = result.save(out_dir / "result.json")
     print(format_identification(result))
@@ -89,7 +85,7 @@ def run_demo(out_dir: Path) -> dict:
         print(f"   {key}: {value}")
     print(f"\nDemo finished in {time.perf_counter() - start:.0f} s; files in {out_dir}")
     return {"urdf": str(urdf_path), "trial": str(trial_path), "result": str(result_path),
-            "replay": str(html)}
+            "replay": str(html), "converged": result.best is not None}
 
 
 def run(args: argparse.Namespace) -> int:

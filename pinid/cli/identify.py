@@ -8,6 +8,10 @@ from pathlib import Path
 
 from ..settings import default, field_help
 
+STARTS_FROM = ("informed", "random", "truth")
+"""``pinid.identification.STARTS_FROM``, spelled out so that ``pinid --help`` does not import
+the identification (a test checks they agree)."""
+
 
 def run(args: argparse.Namespace) -> int:
     from ..identification import format_identification, identify
@@ -23,7 +27,7 @@ def run(args: argparse.Namespace) -> int:
     trial = load_trial(args.trial)
     result = identify(trial, backend=args.backend, starts=args.starts, seed=args.seed,
                       workers=args.workers, swing_path=args.swing_path, progress=True,
-                      formulation=formulation_from_args(args))
+                      formulation=formulation_from_args(args), starts_from=args.starts_from)
     result.trial_file = str(Path(args.trial).resolve())
     result.save(output)
     print(format_identification(result))
@@ -48,7 +52,11 @@ def add_parser(subcommands) -> argparse.ArgumentParser:
     parser = subcommands.add_parser("identify", help="identify controller gains from a trial")
     parser.add_argument("trial", metavar="TRIAL", help="a pinid trial file")
     parser.add_argument("--backend", default="ipopt", help="NLP backend (ipopt, sqp-osqp, …)")
-    parser.add_argument("--starts", type=int, default=10, help="random starts (default 10)")
+    parser.add_argument("--starts", type=int, default=10, help="starts (default 10)")
+    parser.add_argument("--starts-from", default="informed", choices=STARTS_FROM,
+                        help="start gains: the data-driven estimate and copies perturbed "
+                             "around it (informed, default), uniform within the bounds as the "
+                             "paper (random), or a synthetic trial's truth (truth)")
     parser.add_argument("--seed", type=int, default=1, help="seed of the first start")
     parser.add_argument("--workers", type=int, default=1, help="parallel processes")
     parser.add_argument("--swing-path", default="auto", choices=("auto", "stored", "fit"),

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import time
 from concurrent.futures import ProcessPoolExecutor
+from typing import Any
 
 import numpy as np
 
@@ -72,6 +73,57 @@ def _worker(args):
     return solve_start(*args)
 
 
+STARTS_FROM = ("informed", "random", "truth")
+"""Where :func:`identify` takes its start gains from when none are given."""
+START_SPREAD: dict[str, float] = {"P1": 0.05, "P2": 0.05, "Kp_hip": 0.25, "Kd_hip": 0.25,
+                                  "Kp_knee": 0.25, "Kd_knee": 0.25}
+"""Relative log-normal spread of the starts perturbed around the informed estimate or the truth:
+the estimate of P1, P2 is within about 15 % of the truth, that of the PD gains much less sure."""
+
+
+def perturbed_gains(centre: Gains, count: int, seed: int,
+                    bounds: dict[str, tuple[float, float]]) -> list[Gains]:
+    """``centre`` and ``count − 1`` copies perturbed by :data:`START_SPREAD`, within
+    ``bounds`` (reproducible for a seed)."""
+    rng = np.random.default_rng(seed)
+    chosen = [centre]
+    for _ in range(count - 1):
+        chosen.append(Gains(**{n: float(np.clip(getattr(centre, n) * np.exp(
+            START_SPREAD[n] * rng.standard_normal()), *bounds[n])) for n in GAIN_NAMES}))
+    return chosen
+
+
+def start_gains(trial: Trial, model: GaitModel, swing_path: SwingPath, starts: int, seed: int,
+                starts_from: str, formulation: Formulation
+                ) -> tuple[list[Gains] | None, dict[str, Any] | None]:
+    """(start gains per start, or None for seeded uniform draws; the informed summary).
+
+    ``informed``: the first start at the data-driven estimate
+    (:func:`~pinid.identification.informed.informed_gains`), the others perturbed around it
+    (:func:`perturbed_gains`); ``truth``: the same around a synthetic trial's true gains;
+    ``random``: the paper's protocol, uniform within the bounds (None here: each start draws
+    from its seed).
+    """
+    if starts_from not in STARTS_FROM:
+        raise InputError("starts_from", f"{starts_from!r} is unknown", ", ".join(STARTS_FROM))
+    if starts_from == "random":
+        return None, None
+    summary = None
+    if starts_from == "truth":
+        truth = (trial.truth or {}).get("gains")
+        if not truth:
+            raise InputError("starts_from", "is 'truth' but the trial stores no true gains",
+                             "informed or random, or a synthetic trial")
+        centre = Gains.from_dict(truth)
+    else:
+        from .informed import informed_gains
+
+        estimate = informed_gains(trial, model, swing_path,
+                                  gain_bounds=formulation.gain_bounds)
+        centre, summary = estimate.gains, estimate.summary()
+    return perturbed_gains(centre, starts, seed, formulation.gain_bounds), summary
+
+
 def identify(
     trial: Trial,
     backend: str | Backend = "ipopt",
@@ -84,11 +136,14 @@ def identify(
     progress: bool = False,
     formulation: Formulation | None = None,
     strategy: StartStrategy | None = None,
+    starts_from: str = "informed",
 ) -> IdentificationResult:
-    """Identify the controller gains of ``trial`` from ``starts`` seeded random starts.
+    """Identify the controller gains of ``trial`` from ``starts`` seeded starts.
 
-    Starts use seeds ``seed, seed + 1, …``: gains uniform within the bounds (or
-    ``initial_gains[i]`` when given), states from the low-passed data with a smooth random
+    Starts use seeds ``seed, seed + 1, …``; their gains are ``initial_gains[i]`` when given,
+    else chosen by ``starts_from`` (:func:`start_gains`: the informed estimate and perturbed
+    copies by default, ``"random"`` for the paper's uniform draws within the bounds,
+    ``"truth"`` on synthetic trials); states from the low-passed data with a smooth random
     perturbation, prepared by ``strategy`` (:class:`StartStrategy`) and solved as
     ``formulation`` (:class:`Formulation`) says. With ``workers > 1`` they run in parallel
     local processes.
@@ -111,6 +166,12 @@ def identify(
     if model is None:
         model = GaitModel.from_participant(trial.participant)
     path = resolve_swing_path(swing_path, trial, model)
+    informed = None
+    if initial_gains is None:
+        initial_gains, informed = start_gains(trial, model, path, starts, seed, starts_from,
+                                              formulation)
+    else:
+        starts_from = "given"
     jobs = [(trial, model, path, seed + i, gains, formulation, strategy, solver)
             for i, gains in enumerate(initial_gains or [None] * starts)]
     results: list[StartResult] = []
@@ -126,7 +187,8 @@ def identify(
                 bar(result)
     return IdentificationResult(solver.name, trial.name, results, dict(trial.truth), path,
                                 trial.time_s, participant=trial.participant,
-                                formulation=formulation, strategy=strategy)
+                                formulation=formulation, strategy=strategy,
+                                starts_from=starts_from, informed=informed)
 
 
 def _progress(total: int, enabled: bool):

@@ -95,6 +95,11 @@ class IdentificationResult:
     participant: Participant | None = None
     formulation: Formulation = field(default_factory=Formulation)
     strategy: StartStrategy = field(default_factory=StartStrategy)
+    starts_from: str = "given"
+    """Where the start gains came from: ``informed``, ``random``, ``truth`` or ``given``."""
+    informed: dict[str, Any] | None = None
+    """The informed estimate before any NLP (:func:`~pinid.identification.informed_gains`'s
+    summary: gains and diagnostics), when the starts were built from it."""
 
     @property
     def best(self) -> StartResult | None:
@@ -135,6 +140,8 @@ class IdentificationResult:
             "participant": self.participant.to_dict() if self.participant else None,
             "swing_path": self.swing_path.to_dict(),
             "settings": self.formulation.to_dict() | self.strategy.to_dict(),
+            "starts_from": self.starts_from,
+            "informed": self.informed,
             "best": best_dict,
             "starts": [s.summary() for s in self.starts],
             "similar_best": {"count": len(self.similar_best),
@@ -164,7 +171,8 @@ class IdentificationResult:
                          data.get("trial_file"),
                          Participant.from_dict(data["participant"]) if data.get("participant")
                          else None, Formulation.from_dict(settings),
-                         StartStrategy.from_dict(settings))
+                         StartStrategy.from_dict(settings), data.get("starts_from", "given"),
+                         data.get("informed"))
         except (KeyError, TypeError) as error:
             raise InputError("result", f"is malformed ({error})",
                              "a file written by IdentificationResult.save") from None
@@ -188,11 +196,17 @@ class IdentificationResult:
 
 def format_identification(result: IdentificationResult) -> str:
     """The recovered gains ± their standard error from the noise alone, beside the truth
-    (when the trial has one), one line per gain; or which starts failed and how."""
+    (when the trial has one) and the informed estimate the starts began from, one line per
+    gain; or which starts failed and how."""
     best = result.best
+    informed = (result.informed or {}).get("gains") or {}
     if best is None:
-        return "no start converged: " + ", ".join(f"seed {s.seed}: {s.status}"
+        text = "no start converged: " + ", ".join(f"seed {s.seed}: {s.status}"
                                                   for s in result.starts)
+        if informed:
+            text += "\ninformed estimate: " + ", ".join(f"{n} {v:.4g}"
+                                                         for n, v in informed.items())
+        return text
     truth = (result.truth or {}).get("gains") or {}
     lines = [f"best start: seed {best.seed}, R² {best.r2:.4f}, RMS {best.rms_deg:.2f}°, "
              f"{best.iterations} iterations, {best.wall_time_s:.0f} s "
@@ -205,5 +219,7 @@ def format_identification(result: IdentificationResult) -> str:
         if name in truth:
             error = 100 * (best.gains[name] - truth[name]) / abs(truth[name])
             line += f"   truth {truth[name]:10.4g}   error {error:+6.2f} %"
+        if name in informed:
+            line += f"   informed {informed[name]:10.4g}"
         lines.append(line)
     return "\n".join(lines)

@@ -66,18 +66,13 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import lsq_linear
 
-from .controller import (
-    GAIN_BOUNDS,
-    GAIN_NAMES,
-    Gains,
-    SwingController,
-    ankle_relative_to_pelvis,
-)
-from .conventions import COORDINATES, GRAVITY_MPS2
-from .errors import InputError
-from .model import GaitModel
-from .phases import PhaseSchedule, Swing, phase_schedule
-from .swing_path import SwingPath
+from ..controller import SwingController, ankle_relative_to_pelvis
+from ..conventions import COORDINATES, GRAVITY_MPS2
+from ..errors import InputError
+from ..gains import GAIN_BOUNDS, GAIN_NAMES, Gains
+from ..model import GaitModel
+from ..phases import PhaseSchedule, Swing, phase_schedule
+from ..swing_path import SwingPath
 
 DEFAULT_CUTOFF_HZ = 4.0
 """Low-pass (Hz) of the angles before differencing. Measured on a 6-s synthetic trial
