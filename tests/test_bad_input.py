@@ -522,7 +522,7 @@ def test_identify_exits_1_after_writing_when_no_start_converged(guarded, capsys,
 
 def _process(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
     env = {**os.environ, "TMPDIR": str(cwd.parent / "tmpdir")}
-    return subprocess.run([sys.executable, "-m", "pinid.cli", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-P", "-m", "pinid.cli", *args], capture_output=True,
                           text=True, cwd=cwd, env=env, timeout=120)
 
 

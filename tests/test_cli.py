@@ -7,7 +7,7 @@ import pytest
 
 def run(*args, cwd=None):
     """Run the installed ``pinid`` CLI (from a neutral folder, so the source tree is not used)."""
-    return subprocess.run([sys.executable, "-m", "pinid.cli", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-P", "-m", "pinid.cli", *args], capture_output=True,
                           text=True, cwd=cwd)
 
 

@@ -9,7 +9,7 @@ import pytest
 
 @pytest.mark.slow
 def test_demo_writes_every_output(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "pinid.cli", "demo", "--out-dir", "demo"],
+    out = subprocess.run([sys.executable, "-P", "-m", "pinid.cli", "demo", "--out-dir", "demo"],
                          capture_output=True, text=True, cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-3000:]
     folder = tmp_path / "demo"

@@ -31,12 +31,16 @@ import numpy as np
 import pytest
 import tomli_w
 
+import pinid
+
 pytestmark = pytest.mark.slow
 distributed = pytest.importorskip("distributed")
 
-ROOT = Path(__file__).resolve().parents[1]
-ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
-PINID = [sys.executable, "-m", "pinid.cli"]
+PINID_HOME = str(Path(pinid.__file__).resolve().parents[1])
+"""Where the pinid under test lives (the installed copy, or a source tree that holds the built
+bridge): the CLI, the scheduler and the worker import the same one."""
+ENV = {**os.environ, "PYTHONPATH": PINID_HOME}
+PINID = [sys.executable, "-P", "-m", "pinid.cli"]
 REPORT_FILES = ["index.md", "starts.csv", "table2_best_r2.csv", "table2_best_r2.md",
                 "table3_similar_best.csv", "table4_std_P1.csv", "table5_std_P2.csv",
                 "recovery.csv", "fig2_joint_angles.png", "fig3_gains_vs_speed.png",

@@ -41,7 +41,7 @@ def test_phase_schedule_nodes_follow_events():
 @pytest.mark.slow
 def test_synth_command_makes_a_dynamically_consistent_trial(tmp_path, reference_urdf):
     out = subprocess.run(
-        [sys.executable, "-m", "pinid.cli", "synth", "--height", "1.80", "--mass", "75",
+        [sys.executable, "-P", "-m", "pinid.cli", "synth", "--height", "1.80", "--mass", "75",
          "--name", "S1", "--speed", "1.2", "--duration", "10", "--seed", "1", "-o",
          "trial.json"], capture_output=True, text=True, cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]

@@ -94,7 +94,7 @@ def test_urdfdom_check_urdf_accepts(reference_urdf):
 
 
 def test_committed_table1_urdfs_are_up_to_date(tmp_path):
-    result = subprocess.run([sys.executable, "-m", "pinid.cli", "urdf", "--table1",
+    result = subprocess.run([sys.executable, "-P", "-m", "pinid.cli", "urdf", "--table1",
                              "--out-dir", "."], capture_output=True, text=True, cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     for name, participant in TABLE1.items():
