@@ -38,8 +38,8 @@ def test_synth_identify_replay_write_only_their_outputs(tmp_path):
         ["replay", "result.json", "--html", "replay.html"],
     ]
     for command in commands:
-        done = subprocess.run([sys.executable, "-P", "-m", "pinid.cli", *command], cwd=work, env=env,
-                              capture_output=True, text=True, timeout=1200)
+        done = subprocess.run([sys.executable, "-P", "-m", "pinid.cli", *command], cwd=work,
+                              env=env, capture_output=True, text=True, timeout=1200)
         assert done.returncode == 0, f"pinid {command[0]}: {done.stderr[-2000:]}"
         assert _files(tmp) == [], f"pinid {command[0]} left {_files(tmp)} in TMPDIR"
         assert _files(home) == [], f"pinid {command[0]} wrote {_files(home)} in HOME"
