@@ -257,7 +257,7 @@ def test_identification_on_the_imported_trial_gives_the_same_gains(tmp_path):
     from the original's gains (P1 0.768 against 0.692, Kp_knee 853 against 500): the
     identification's contact constraints assume pinid's threshold."""
     from pinid.benchmark import NEAR_START_GAINS
-    from pinid.controller import GAIN_BOUNDS, GAIN_NAMES
+    from pinid.gains import GAIN_BOUNDS, GAIN_NAMES
     from pinid.identification import identify
     from pinid.swing_path import SwingPath
     from pinid.synthetic import make_synthetic_trial
