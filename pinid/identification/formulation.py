@@ -58,7 +58,7 @@ class Formulation:
     tracked: tuple[int, ...] = setting(LEG_ROWS,
         "rows of q whose measured values are tracked (the six leg joint angles)")
     gain_bounds: dict[str, tuple[float, float]] = setting(
-        text="bounds of each gain (its units); gains not named keep pinid.controller.GAIN_BOUNDS",
+        text="bounds of each gain (its units); gains not named keep pinid.gains.GAIN_BOUNDS",
         factory=lambda: dict(GAIN_BOUNDS))
 
     def __post_init__(self) -> None:
