@@ -204,6 +204,14 @@ def _split_header(path: Path, line: str) -> tuple[str, ...]:
     return tuple(names)
 
 
+def _check_increasing(path, name: str, values: np.ndarray, lines, what: str) -> None:
+    """A one-line error naming the first line where column ``name`` does not increase."""
+    steps = np.diff(values) <= 0
+    if np.any(steps):
+        line = lines[int(np.argmax(steps)) + 1]
+        raise MooreFileError(path, name, f"does not increase at line {line}", f"increasing {what}")
+
+
 def _numbers(path: Path, rows: list[list[str]], names: list[str], lines: list[int]
              ) -> dict[str, np.ndarray]:
     """The columns ``names`` of string ``rows`` as floats; error naming line and column."""
@@ -264,11 +272,7 @@ def read_mocap(path: str | Path, markers: tuple[str, ...]) -> Mocap:
     if len(rows) < 3:
         raise MooreFileError(path, "rows", f"{len(rows)} data rows", "at least 3")
     columns = _numbers(path, rows, wanted, lines)
-    frames = columns["FrameNumber"]
-    if np.any(np.diff(frames) <= 0):
-        k = int(np.argmax(np.diff(frames) <= 0))
-        raise MooreFileError(path, "FrameNumber", f"does not increase at line {lines[k + 1]}",
-                             "increasing frame numbers")
+    _check_increasing(path, "FrameNumber", columns["FrameNumber"], lines, "frame numbers")
     if np.any(np.diff(columns["TimeStamp"]) <= 0):
         k = int(np.argmax(np.diff(columns["TimeStamp"]) <= 0))
         raise MooreFileError(path, "TimeStamp", f"does not increase at line {lines[k + 1]}",
@@ -309,10 +313,7 @@ def read_record(path: str | Path) -> Record:
         raise MooreFileError(path, "rows", f"{len(rows)} data rows", "at least 2")
     columns = _numbers(path, rows, wanted, lines)
     time_s = columns["Time"]
-    if np.any(np.diff(time_s) <= 0):
-        k = int(np.argmax(np.diff(time_s) <= 0))
-        raise MooreFileError(path, "Time", f"does not increase at line {lines[k + 1]}",
-                             "increasing times")
+    _check_increasing(path, "Time", time_s, lines, "times")
     blocks = [RecordEvent(letter, count, float(time_s[0])) for letter, count, _ in pending]
     blocks += [RecordEvent(letter, count, float(time_s[row])) for letter, count, row in events]
     return Record(path, time_s, columns["LeftBeltSpeed"], columns["RightBeltSpeed"],
