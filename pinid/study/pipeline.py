@@ -115,8 +115,8 @@ def synthesize(study: Study, trial: TrialSpec, periodic: dict[str, Any]):
     backend = study.backend
     if backend == "ipopt":
         # The synthesis's own tolerance: scaled dynamics rows to 1e-10 (pinid.synthetic).
-        # Expanded to one SX graph a 2-s closed loop took 10.9 s of CPU against 39.7 s on
-        # the MX graph that pinid synth keeps for its reference trials.
+        # Expanded to one SX graph (as pinid synth) a 2-s closed loop took 10.9 s of CPU
+        # against 39.7 s on the MX graph.
         backend = get_backend("ipopt", constr_viol_tol=1e-10, expand=study.ipopt_expand)
     person = participant(study.participants[trial.participant])
     with gait_model(person) as model:

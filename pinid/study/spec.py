@@ -11,7 +11,7 @@ Layout (every section but ``participants``/``trials`` has defaults; units in the
                        contact_constraints, contact_margin_bw, torque_rate_weight, homotopy, …)
     [synthesis]        duration_s (length of each synthetic trial), noise_deg, belt_std_mps,
                        periodic_gait ("continuation" or "direct"), ipopt_expand (IPOPT on one
-                       expanded SX graph, default; false: the MX graph, as ``pinid synth``)
+                       expanded SX graph, default, as ``pinid synth``; false: the MX graph)
     periods = [{start_s, end_s}, …]   windows of each trial that are identified; the first is
                        the main data (Tables 2–5, Figs 2–4), the others the S5 cross-check
     [participants.NAME] sex, height_m, mass_kg, optional segment_lengths_m

@@ -22,7 +22,7 @@ COMMENTS = {
     "synthesis": "# synthetic trials: length, joint-angle noise, belt-speed perturbation; "
                  "periodic_gait:\n# continuation (the measured best) or direct (one solve, "
                  "faster); ipopt_expand: IPOPT on one\n# expanded SX graph (about 3.6x "
-                 "faster) or, false, on the MX graph as pinid synth",
+                 "faster) or, false, on the MX graph",
     "periods": "# identified windows of each trial (s); the first is the main data (Tables "
                "2–5, Figs 2–4),\n# the others the S5 cross-check (period 2 contains period 1, "
                "period 3 lies apart)",
