@@ -1,4 +1,9 @@
-"""``pinid demo`` runs end to end (slow: a few minutes on 2 cores)."""
+"""``pinid demo`` runs end to end (slow: a few minutes on 2 cores).
+
+Its 6-s S1 trial is also where the informed start (:mod:`pinid.identification.informed`) is
+checked on data whose gains are known: the least-squares foot-placement estimate lands near the
+truth, and the swing PD fit, which 0.5° noise leaves without information, takes the fallback.
+"""
 
 import json
 import subprocess
@@ -17,7 +22,14 @@ def test_demo_writes_every_output(tmp_path):
         assert (folder / name).stat().st_size > 0, name
     result = json.loads((folder / "result.json").read_text())
     assert len(result["starts"]) == 2 and result["truth"]["gains"]["P1"] == 0.7
-    assert result["starts_from"] == "informed" and result["informed"]["gains"]
+    assert result["starts_from"] == "informed"
+    informed = result["informed"]
+    for name, tolerance in (("P1", 0.15), ("P2", 0.10)):
+        truth_value = result["truth"]["gains"][name]
+        assert abs(informed["gains"][name] - truth_value) <= tolerance * truth_value, informed
+    assert informed["foot_placement"]["steps"] >= 8
+    assert informed["foot_placement"]["residual_rms_m"] < 0.03
+    assert informed["pd_fallback"] == ["hip", "knee"]
     best, truth = result["best"], result["truth"]["gains"]
     assert best is not None and best["status"] == "converged", result["starts"]
     for name in ("P1", "P2"):

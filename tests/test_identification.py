@@ -1,25 +1,22 @@
-"""Identification of a synthetic F1 trial from three wrong starts, same-seed reproducibility and
-honest iteration limits (slow; run by .ci/run). 10 s at 1.2 m/s, 0.5° noise, pinid's default
-formulation (knotted open-loop torques, contact-phase rows, a fixed-gain stage).
+"""Identification of a synthetic F1 trial with the default starts a user gets, same-seed
+reproducibility and honest iteration limits (slow; run by .ci/run). 10 s at 1.2 m/s, 0.5°
+noise, pinid's default formulation (knotted open-loop torques, contact-phase rows, a
+fixed-gain stage).
 
-Best of three starts 30–50 % off the truth (P1, P2 at ±40–50 %), one after another. Measured
-(IPOPT on the expanded SX graph): start 1 RMS 0.463°, P1 −0.1 %, P2 +0.0 %, Kp/Kd hip
-+7.1 %/−6.0 %, Kp/Kd knee −7.8 %/−15.7 %, 618 iterations; starts 2 and 3 end in poor local
-minima (RMS 4.56° and 5.71°, gains 25–125 % off), so the lowest RMS picks start 1. The three
-take 16 min one after another (948 s in a clean-clone run). Asserted on the best: P1, P2
-within 2 %, hip gains within 10 %, knee gains within 25 %, every gain not on a bound within
-three of its standard errors. The knee's 10 % of issue #5 is below what the trial holds
-(standard errors at the truth 13–26 %, asserted in the same test). S1 (one start) is in
-``test_identification_default.py``.
+Two starts, as ``pinid identify`` makes them: the informed estimate (least-squares P1, P2; the
+PD gains at the bounds' geometric centre, since 0.5° noise leaves the swing PD fit without
+information) and a copy perturbed around it. Measured (trial synthesized on the expanded SX
+graph, one process): start 1 843 iterations, 339 s, RMS 0.681°, P1 +0.7 %, P2 +0.1 %; start 2
+709 iterations, 354 s, RMS 0.597°, P1 −0.7 %, P2 +0.5 %. Both land in the foot-placement
+gains' basin, neither in the PD gains' (Kp_hip −21…−31 %, Kp_knee −38…+261 %; the truth's RMS
+is about 0.47°): the default starts give P1 and P2, not the PD gains, on this trial. Asserted:
+P1, P2 within 2 %, RMS under 1.5 × the noise (random starts' poor minima lie at 3.5–12°), the
+lowest-RMS converged start kept. Recovery of the PD gains from a wrong start is asserted on S1
+in ``test_identification_default.py``.
 """
 
 import pytest
-from _identification_cases import (
-    PARTICIPANTS,
-    WRONG,
-    assert_recovered,
-    synthetic_trial,
-)
+from _identification_cases import PARTICIPANTS, synthetic_trial
 
 from backends import get_backend
 from pinid.identification import expected_standard_errors, identify
@@ -34,13 +31,14 @@ def synthetic(tmp_path_factory):
     return synthetic_trial(PARTICIPANTS["F1"], tmp_path_factory.mktemp("id"), 5)
 
 
-def test_best_of_three_wrong_starts_recovers_the_gains_as_far_as_the_noise_allows(synthetic):
+def test_default_starts_recover_the_gains_as_far_as_the_noise_allows(synthetic):
     """First the linearised standard errors at the truth, 0.5° noise on 10 s (measured P1
-    0.51 %, P2 0.23 %, Kp/Kd hip 9.5 %/6.0 %, Kp/Kd knee 25.9 %/13.4 %; S1: 0.55, 0.25, 7.7,
-    6.4, 25.4, 13.7 %): P1, P2 are pinned far below 2 %, while 10 % on the knee's PD gains is
-    beyond what such a trial holds, whatever the solver. Then three starts 30–50 % off the
-    truth. (One test, not two: a third test in this file reorders pytest-xdist's schedule so
-    that two long files queue on one worker.)"""
+    0.51 %, P2 0.23 %, Kp/Kd hip 9.5 %/6.0 %, Kp/Kd knee 25.9 %/13.4 %): P1, P2 are pinned far
+    below 2 %, while 10 % on the knee's PD gains is beyond what such a trial holds, whatever
+    the solver. Then what ``pinid identify`` does by default: two starts, the informed
+    estimate and a copy perturbed around it, the best kept. (One test, not two: a third test
+    in this file reorders pytest-xdist's schedule so that two long files queue on one
+    worker.)"""
     model, trial = synthetic
     errors = expected_standard_errors(trial, model)
     relative = {n: errors[n] / TRUE_GAINS.to_dict()[n] for n in errors}
@@ -51,15 +49,19 @@ def test_best_of_three_wrong_starts_recovers_the_gains_as_far_as_the_noise_allow
     halved = expected_standard_errors(trial, model, noise_deg=0.25)
     assert halved["Kp_knee"] == pytest.approx(errors["Kp_knee"] / 2, rel=1e-9)
 
-    result = identify(trial, starts=3, seed=1, model=model, initial_gains=WRONG)
+    result = identify(trial, starts=2, seed=1, model=model)
     for start in result.starts:
         print(start.seed, start.status, start.iterations, f"{start.wall_time_s:.0f} s",
               f"RMS {start.rms_deg:.3f}°")
-    assert len(result.starts) == 3
+    assert result.starts_from == "informed" and len(result.starts) == 2
     converged = [s for s in result.starts if s.converged]
     assert result.best.rms_deg == min(s.rms_deg for s in converged)
-    assert_recovered(result)
-    assert result.to_dict()["truth"]["gains"] == TRUE_GAINS.to_dict()
+    truth = TRUE_GAINS.to_dict()
+    for name in ("P1", "P2"):
+        assert abs(result.best.gains[name] - truth[name]) <= 0.02 * abs(truth[name]), (
+            name, result.best.gains[name])
+    assert result.best.rms_deg < 1.5 * 0.5 and result.best.r2 >= 0.99
+    assert result.to_dict()["truth"]["gains"] == truth
 
 
 def test_same_seed_same_result_and_honest_iteration_limit(synthetic):

@@ -1,32 +1,71 @@
-"""pinid's default identification formulation on a synthetic S1 trial (slow; run by .ci/run).
+"""S1 end to end (slow; run by .ci/run): ``pinid synth`` makes a 10-s trial, checked to be
+dynamically consistent, and pinid's default identification formulation recovers its gains from
+a start 30–50 % off the truth.
 
-10 s at 1.2 m/s, 0.5° noise; knotted open-loop torques, contact-phase rows, a fixed-gain stage
-before the gains are freed; one start 30–50 % off the truth (9 min on the expanded SX graph).
-
-Measured: P1 −0.4…−0.5 %, P2 +0.2…+0.3 %, Kp/Kd hip +1.4…−6.3 % / −3.4…−4.4 %, Kp/Kd knee
-−8.3…−14.2 % / −9.1…−16.7 %, RMS 0.462–0.465° (noise 0.50°); with IPOPT on the expanded graph
-−0.5 %, +0.3 %, −6.3 %/−4.4 %, −14.2 %/−16.7 % (Kd on its bound), RMS 0.462°, 1664 iterations.
-The ranges are two machines and two evaluation orders of the same NLP: the knee gains are
-loosely pinned by the data (standard errors at the truth 25.4 % and 13.7 %), so rounding moves
-the solver along them. Asserted: P1, P2 within 2 %, hip gains within 10 %, knee gains within
-25 %, every gain not on a bound within three of its standard errors. F1 (best of three
-starts) is in ``test_identification.py``.
+The trial: a generic 1.80 m, 75 kg man, 10 s at 1.2 m/s, 0.5° noise, seed 1, made by the
+command a user runs. The identification: knotted open-loop torques, contact-phase rows, a
+fixed-gain stage before the gains are freed; one start (the first of ``WRONG``). Asserted: P1,
+P2 within 2 %, hip gains within 10 %, knee gains within 25 % (their standard errors at the
+truth are 13–26 %), every gain not on a bound within three of its standard errors. F1 (the
+default starts a user gets) is in ``test_identification.py``.
 """
 
+import subprocess
+import sys
+
+import numpy as np
 import pytest
-from _identification_cases import (
-    PARTICIPANTS,
-    WRONG,
-    assert_recovered,
-    synthetic_trial,
-)
+from _identification_cases import WRONG, assert_recovered
 
 from pinid.identification import identify
+from pinid.model import GaitModel
+from pinid.phases import phase_schedule
+from pinid.trial import load_trial
 
 pytestmark = pytest.mark.slow
 
 
-def test_default_formulation_recovers_gains_from_a_wrong_start(tmp_path):
-    model, trial = synthetic_trial(PARTICIPANTS["S1"], tmp_path, 5)
+@pytest.fixture(scope="module")
+def synthesized(tmp_path_factory):
+    """(stdout of ``pinid synth``, the trial it wrote)."""
+    folder = tmp_path_factory.mktemp("s1")
+    out = subprocess.run(
+        [sys.executable, "-P", "-m", "pinid.cli", "synth", "--height", "1.80", "--mass", "75",
+         "--name", "S1", "--speed", "1.2", "--duration", "10", "--seed", "1", "-o",
+         "trial.json"], capture_output=True, text=True, cwd=folder)
+    assert out.returncode == 0, out.stderr[-2000:]
+    return out.stdout, load_trial(folder / "trial.json")
+
+
+def test_synth_command_makes_a_dynamically_consistent_trial(synthesized, reference_urdf):
+    stdout, trial = synthesized
+    truth = trial.truth
+    model = GaitModel.from_urdf(reference_urdf)  # the same body: 1.80 m, 75 kg
+    q, v, tau = (np.array(truth[k]) for k in ("q", "v", "tau"))
+    h = trial.time_s[1] - trial.time_s[0]
+    residual = np.array(model.residual.map(len(q) - 1)(
+        q[1:].T, v[1:].T, ((v[1:] - v[:-1]) / h).T, tau[1:].T, trial.belt_speed_mps[1:]))
+    assert np.max(np.abs(residual)) <= 1e-6  # N and N m, every node
+    assert np.max(np.abs((q[1:] - q[:-1]) / h - v[1:])) < 1e-9
+    # foot clearance: both contact points of the swing foot above the ground in every swing
+    schedule = phase_schedule(trial.time_s, trial.events)
+    positions, _ = model.contact_kinematics.map(len(q))(q.T, v.T)
+    heights = np.array(positions)[1].reshape(len(q), 4)
+    assert len(schedule.swings) >= 14
+    for swing in schedule.swings:
+        inner = np.arange(swing.start + 2, swing.end - 1)
+        columns = [0, 1] if swing.side == "r" else [2, 3]
+        assert heights[np.ix_(inner, columns)].min() > 0.0, swing
+    # requested belt spread, noise level, truth recorded
+    assert np.std(trial.belt_speed_mps) == pytest.approx(0.1, rel=0.02)
+    noise = np.degrees(trial.q[:, 2:] - q[:, 2:])
+    assert np.std(noise) == pytest.approx(0.5, rel=0.05)
+    assert truth["gains"]["P1"] == 0.7 and truth["seed"] == 1
+    assert "standard errors the identification can reach at 0.5° noise" in stdout
+
+
+def test_default_formulation_recovers_gains_from_a_wrong_start(synthesized, reference_urdf):
+    _, trial = synthesized
+    model = GaitModel.from_urdf(reference_urdf)
     result = identify(trial, starts=1, seed=1, model=model, initial_gains=WRONG[:1])
     assert_recovered(result)

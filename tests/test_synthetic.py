@@ -1,15 +1,12 @@
-"""Synthetic perturbed trials: belt profile, phases, and (slow) the full ``pinid synth``."""
-
-import subprocess
-import sys
+"""Synthetic perturbed trials: belt profile and phases (the full ``pinid synth`` is checked in
+``test_identification_default.py``, whose identification uses its trial)."""
 
 import numpy as np
 import pytest
 
-from pinid.model import GaitModel
 from pinid.phases import phase_schedule
 from pinid.synthetic import belt_speed_profile
-from pinid.trial import GaitEvents, load_trial
+from pinid.trial import GaitEvents
 
 
 def test_belt_profile_is_smooth_with_requested_spread():
@@ -36,36 +33,3 @@ def test_phase_schedule_nodes_follow_events():
     assert schedule.time_left_s["l"][20] == pytest.approx(13 * 0.02)
     active = schedule.torque_active()
     assert not active[0, 40] and not active[1, 40] and active[2, 40] and active[3, 40]
-
-
-@pytest.mark.slow
-def test_synth_command_makes_a_dynamically_consistent_trial(tmp_path, reference_urdf):
-    out = subprocess.run(
-        [sys.executable, "-P", "-m", "pinid.cli", "synth", "--height", "1.80", "--mass", "75",
-         "--name", "S1", "--speed", "1.2", "--duration", "10", "--seed", "1", "-o",
-         "trial.json"], capture_output=True, text=True, cwd=tmp_path)
-    assert out.returncode == 0, out.stderr[-2000:]
-    trial = load_trial(tmp_path / "trial.json")
-    truth = trial.truth
-    model = GaitModel.from_urdf(reference_urdf)  # the same body: 1.80 m, 75 kg
-    q, v, tau = (np.array(truth[k]) for k in ("q", "v", "tau"))
-    h = trial.time_s[1] - trial.time_s[0]
-    residual = np.array(model.residual.map(len(q) - 1)(
-        q[1:].T, v[1:].T, ((v[1:] - v[:-1]) / h).T, tau[1:].T, trial.belt_speed_mps[1:]))
-    assert np.max(np.abs(residual)) <= 1e-6  # N and N m, every node
-    assert np.max(np.abs((q[1:] - q[:-1]) / h - v[1:])) < 1e-9
-    # foot clearance: both contact points of the swing foot above the ground in every swing
-    schedule = phase_schedule(trial.time_s, trial.events)
-    positions, _ = model.contact_kinematics.map(len(q))(q.T, v.T)
-    heights = np.array(positions)[1].reshape(len(q), 4)
-    assert len(schedule.swings) >= 14
-    for swing in schedule.swings:
-        inner = np.arange(swing.start + 2, swing.end - 1)
-        columns = [0, 1] if swing.side == "r" else [2, 3]
-        assert heights[np.ix_(inner, columns)].min() > 0.0, swing
-    # requested belt spread, noise level, truth recorded
-    assert np.std(trial.belt_speed_mps) == pytest.approx(0.1, rel=0.02)
-    noise = np.degrees(trial.q[:, 2:] - q[:, 2:])
-    assert np.std(noise) == pytest.approx(0.5, rel=0.05)
-    assert truth["gains"]["P1"] == 0.7 and truth["seed"] == 1
-    assert "standard errors the identification can reach at 0.5° noise" in out.stdout
