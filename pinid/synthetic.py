@@ -177,9 +177,8 @@ def _closed_loop_solver(backend):
     (rows are scaled by body weight: ≈ 1e-7 N, so the stored motion satisfies the dynamics
     to well below 1e-6 N m at every node).
 
-    IPOPT solves on the expanded SX graph (the backend's default): a 10-s trial's closed loop
-    took 207 s against more than 540 s (stopped there) on the MX graph, measured side by
-    side on 2 cores.
+    IPOPT solves on the expanded SX graph (the backend's default): the same iterations cost
+    2.2× as much on the MX graph (``bench/synth.py --duration 4``: 37.1 s against 16.8 s).
     """
     if not isinstance(backend, str):
         return backend
