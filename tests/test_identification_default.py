@@ -1,13 +1,16 @@
-"""S1 end to end (slow; run by .ci/run): ``pinid synth`` makes a 10-s trial, checked to be
-dynamically consistent, and pinid's default identification formulation recovers its gains from
-a start 30–50 % off the truth.
+"""S1 end to end: ``pinid synth`` makes a 10-s trial, checked to be dynamically consistent
+(slow; run by .ci/run), and pinid's default identification formulation recovers its gains from
+a start 30–50 % off the truth (long: ``pytest -m long``, not run by .ci/run).
 
 The trial: a generic 1.80 m, 75 kg man, 10 s at 1.2 m/s, 0.5° noise, seed 1, made by the
 command a user runs. The identification: knotted open-loop torques, contact-phase rows, a
 fixed-gain stage before the gains are freed; one start (the first of ``WRONG``). Asserted: P1,
 P2 within 2 %, hip gains within 10 %, knee gains within 25 % (their standard errors at the
-truth are 13–26 %), every gain not on a bound within three of its standard errors. F1 (the
-default starts a user gets) is in ``test_identification.py``.
+truth are 13–26 %), every gain not on a bound within three of its standard errors. Measured
+(a clean-clone .ci/run on a 2-core machine): converged after 3587 iterations, 1230 s, RMS 0.472°, P1
+−0.2 %, P2 +0.2 %, Kp/Kd hip −4.3 %/−0.4 %, Kp/Kd knee −17.4 %/−16.7 %. That one start is
+more than a third of the slow suite's CPU time, so CI leaves it out. F1 (the default starts a
+user gets) is in ``test_identification.py``.
 """
 
 import subprocess
@@ -22,8 +25,6 @@ from pinid.model import GaitModel
 from pinid.phases import phase_schedule
 from pinid.trial import load_trial
 
-pytestmark = pytest.mark.slow
-
 
 @pytest.fixture(scope="module")
 def synthesized(tmp_path_factory):
@@ -37,6 +38,7 @@ def synthesized(tmp_path_factory):
     return out.stdout, load_trial(folder / "trial.json")
 
 
+@pytest.mark.slow
 def test_synth_command_makes_a_dynamically_consistent_trial(synthesized, reference_urdf):
     stdout, trial = synthesized
     truth = trial.truth
@@ -64,6 +66,7 @@ def test_synth_command_makes_a_dynamically_consistent_trial(synthesized, referen
     assert "standard errors the identification can reach at 0.5° noise" in stdout
 
 
+@pytest.mark.long
 def test_default_formulation_recovers_gains_from_a_wrong_start(synthesized, reference_urdf):
     _, trial = synthesized
     model = GaitModel.from_urdf(reference_urdf)
