@@ -16,7 +16,7 @@ in ``test_identification_default.py``.
 """
 
 import pytest
-from _identification_cases import PARTICIPANTS, synthetic_trial
+from _identification_cases import F1, relative_errors, synthetic_trial
 
 from backends import get_backend
 from pinid.identification import expected_standard_errors, identify
@@ -26,9 +26,9 @@ pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
-def synthetic(tmp_path_factory):
+def synthetic():
     """F1's trial, open-loop torques on knots every 0.1 s (as the default formulation's)."""
-    return synthetic_trial(PARTICIPANTS["F1"], tmp_path_factory.mktemp("id"), 5)
+    return synthetic_trial(F1)
 
 
 def test_default_starts_recover_the_gains_as_far_as_the_noise_allows(synthetic):
@@ -56,12 +56,10 @@ def test_default_starts_recover_the_gains_as_far_as_the_noise_allows(synthetic):
     assert result.starts_from == "informed" and len(result.starts) == 2
     converged = [s for s in result.starts if s.converged]
     assert result.best.rms_deg == min(s.rms_deg for s in converged)
-    truth = TRUE_GAINS.to_dict()
-    for name in ("P1", "P2"):
-        assert abs(result.best.gains[name] - truth[name]) <= 0.02 * abs(truth[name]), (
-            name, result.best.gains[name])
+    errors = relative_errors(result.best.gains)
+    assert abs(errors["P1"]) < 0.02 and abs(errors["P2"]) < 0.02, errors
     assert result.best.rms_deg < 1.5 * 0.5 and result.best.r2 >= 0.99
-    assert result.to_dict()["truth"]["gains"] == truth
+    assert result.to_dict()["truth"]["gains"] == TRUE_GAINS.to_dict()
 
 
 def test_same_seed_same_result_and_honest_iteration_limit(synthetic):
