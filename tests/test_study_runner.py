@@ -165,7 +165,8 @@ def test_a_killed_worker_is_recorded_with_its_error(tmp_path, monkeypatch):
         summary = run_study(study, tmp_path, client=client, progress=False)
     # Tasks queued on the dying worker may be lost with it; the rest finish.
     assert summary.failed >= 1 and summary.computed + summary.failed == 4
-    assert all(f["error_type"] == "KilledWorker" for f in summary.failures)
+    assert all(f["error_type"] in ("KilledWorker", "LostTask") for f in summary.failures), \
+        summary.failures
     record = json.loads((tmp_path / "failures" / f"{dying.key}.json").read_text())
     assert record["error_type"] == "KilledWorker" and dying.key in record["error"]
 

@@ -105,12 +105,12 @@ def _trial_sources(client, plan: Plan, store: ResultStore, trial_ids) -> dict[st
     for trial_id in trial_ids:
         task, spec = plan.trials[trial_id], plan.trial_spec(trial_id)
         if store.has("trials", task.key):
-            sources[trial_id] = client.scatter(store.read_trial(task.key))
+            sources[trial_id] = client.scatter(store.read_trial(task.key), hash=False)
             continue
         if not spec.synthetic:  # read on the client: workers need not see the file
             trial = pipeline.load_trial(spec.file)
             store.write_trial(task.key, trial)
-            sources[trial_id] = client.scatter(trial)
+            sources[trial_id] = client.scatter(trial, hash=False)
             continue
         periodic_key = task.periodic_key
         if store.has("periodic", periodic_key):
@@ -176,7 +176,10 @@ def _record(future, kind: str, key: str, context: dict, store: ResultStore,
         else:
             store.write(kind, key, result)
         return
-    error = future.exception()
+    error = future.exception() if future.status == "error" else None
+    if error is None:  # cancelled: lost with a worker, or its input was
+        error = LostTask(f"the {kind[:-1]} task was {future.status} before it finished "
+                          "(its worker or its input was lost); the next run retries it")
     task = {"periodic": "periodic gait", "trials": "trial", "starts": "start"}[kind]
     if kind != "starts":  # a periodic gait's or trial's failure fails the trial's starts
         failed_trials.add(context["trial_id"])
@@ -187,6 +190,10 @@ def _record(future, kind: str, key: str, context: dict, store: ResultStore,
         summary.failures.append({"key": key, "error_type": type(error).__name__,
                                  "error": str(error), **context})
     store.record_failure(key, task, error, context)
+
+
+class LostTask(RuntimeError):
+    """A task Dask cancelled rather than failed: no exception of its own to record."""
 
 
 class _NoBar:
