@@ -17,11 +17,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from backends import get_backend  # noqa: E402
 from pinid import Participant  # noqa: E402
 from pinid.model import GaitModel  # noqa: E402
 from pinid.periodic import periodic_gait  # noqa: E402
-from pinid.synthetic import make_synthetic_trial  # noqa: E402
+from pinid.synthetic import closed_loop_backend, make_synthetic_trial  # noqa: E402
 
 
 def main() -> None:
@@ -38,7 +37,7 @@ def main() -> None:
     print(f"periodic gait: {time.perf_counter() - start:.1f} s")
     times = {}
     for graph, expand in (("SX", None), ("MX", False)):
-        backend = get_backend("ipopt", constr_viol_tol=1e-10, expand=expand)
+        backend = closed_loop_backend("ipopt", expand=expand)
         start = time.perf_counter()
         made = make_synthetic_trial(model, participant, args.speed, args.duration,
                                     periodic=gait, backend=backend)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from backends import get_backend
+from backends import Backend, get_backend
 
 from .anthropometry import Participant
 from .closed_loop import build_closed_loop_problem, masked_torque_rate
@@ -172,17 +172,19 @@ def _synthetic_objective(schedule, target: ca.DM, settings: SyntheticSettings):
     return objective
 
 
-def _closed_loop_solver(backend):
-    """The backend of the closed-loop solve, asked for a scaled dynamics violation of 1e-10
+def closed_loop_backend(backend: str | Backend = "ipopt", expand: bool | None = None) -> Backend:
+    """The backend of the synthesis's closed-loop solve (a Backend object is used as given),
+    asked for a scaled dynamics violation of 1e-10
     (rows are scaled by body weight: ≈ 1e-7 N, so the stored motion satisfies the dynamics
     to well below 1e-6 N m at every node).
 
-    IPOPT solves on the expanded SX graph (the backend's default): the same iterations cost
-    2.2× as much on the MX graph (``bench/synth.py --duration 4``: 37.1 s against 16.8 s).
+    IPOPT solves on the expanded SX graph (``expand=None``, the backend's default): the same
+    iterations cost 2.2× as much on the MX graph (``expand=False``; ``bench/synth.py
+    --duration 4``: 37.1 s against 16.8 s).
     """
     if not isinstance(backend, str):
         return backend
-    return get_backend(backend, constr_viol_tol=1e-10)
+    return get_backend(backend, constr_viol_tol=1e-10, expand=expand)
 
 
 def _solve_with_settled_phases(model, time_s, belt, schedule, path, target, guess, settings,
@@ -267,7 +269,7 @@ def make_synthetic_trial(
     say(f"[2/3] closed loop with true gains, {duration:.0f} s, {nodes} nodes")
     values, grf, events, result, iterations = _solve_with_settled_phases(
         model, time_s, belt, schedule, swing_fit.path, ca.DM(nominal["q"]),
-        (nominal["q"], nominal["v"], nominal["tau"]), settings, _closed_loop_solver(backend),
+        (nominal["q"], nominal["v"], nominal["tau"]), settings, closed_loop_backend(backend),
         say)
     q, v, tau = values["q"], values["v"], values["tau_total"]
 

@@ -108,16 +108,14 @@ def _periodic_from_dict(data: dict[str, Any]):
 
 def synthesize(study: Study, trial: TrialSpec, periodic: dict[str, Any]):
     """The synthetic trial of ``trial`` (closed loop with its true gains), a pinid Trial."""
-    from backends import get_backend
     from pinid.gains import Gains
-    from pinid.synthetic import make_synthetic_trial
+    from pinid.synthetic import closed_loop_backend, make_synthetic_trial
 
     backend = study.backend
     if backend == "ipopt":
-        # The synthesis's own tolerance: scaled dynamics rows to 1e-10 (pinid.synthetic).
         # Expanded to one SX graph (as pinid synth) a 2-s closed loop took 10.9 s of CPU
         # against 39.7 s on the MX graph.
-        backend = get_backend("ipopt", constr_viol_tol=1e-10, expand=study.ipopt_expand)
+        backend = closed_loop_backend("ipopt", expand=study.ipopt_expand)
     person = participant(study.participants[trial.participant])
     with gait_model(person) as model:
         made = make_synthetic_trial(
