@@ -13,6 +13,8 @@ wrong start). Variants (combine them with ``+``, e.g. ``no-stage1+loose+pivtol``
 - ``pivtol``: IPOPT ``mumps_pivtol`` 1e-8 in every stage;
 - ``unperturbed``: the start's states are the low-passed data without the smooth random
   0.5° perturbation (``state_perturbation_deg=0``);
+- ``raw-stage0``: stage 0 tracks the raw data, not the data low-passed at 6 Hz
+  (``stage0_tracks_raw=True``);
 - ``warm``: stage 2 warm-started from stage 1's multipliers (its x is stage 1's solution with
   the gains appended, so stage 1's bound multipliers are padded with zeros for the gains).
 
@@ -38,7 +40,7 @@ from backends import Backend, get_backend  # noqa: E402
 from pinid.gains import GAIN_NAMES, Gains  # noqa: E402
 from pinid.identification import StartStrategy, solve_start  # noqa: E402
 
-VARIANTS = ("default", "no-stage1", "loose", "pivtol", "warm", "unperturbed")
+VARIANTS = ("default", "no-stage1", "loose", "pivtol", "warm", "unperturbed", "raw-stage0")
 LOOSE = {"tol": 1e-4, "acceptable_tol": 1e-3}
 
 
@@ -79,7 +81,8 @@ def variant_setup(variant: str):
         raise SystemExit(f"unknown variant {', '.join(sorted(unknown))}; known: {VARIANTS}")
     settings = StartStrategy(
         fixed_gain_stage="no-stage1" not in parts,
-        state_perturbation_deg=0.0 if "unperturbed" in parts else 0.5)
+        state_perturbation_deg=0.0 if "unperturbed" in parts else 0.5,
+        stage0_tracks_raw="raw-stage0" in parts)
     common = {"mumps_pivtol": 1e-8} if "pivtol" in parts else {}
     preparatory = {**common, **(LOOSE if "loose" in parts else {})}
     stages = [preparatory, preparatory, common] if settings.fixed_gain_stage else [

@@ -194,3 +194,27 @@ def test_start_gains_informed_random_and_truth(monkeypatch):
         start_gains(SimpleNamespace(truth={}), None, None, 2, 1, "truth", Formulation())
     with pytest.raises(InputError, match="starts_from"):
         start_gains(trial, None, None, 2, 1, "sideways", Formulation())
+
+
+@pytest.mark.parametrize("raw", [False, True])
+def test_stage0_tracks_the_low_passed_or_the_raw_data(monkeypatch, raw):
+    from _study_data import fabricated_trial
+
+    from pinid.identification import StartStrategy, start
+
+    trial = fabricated_trial("F1", 2.0, 1.2, seed=1)
+    seen = {}
+
+    def staged(trial_, tracked, *args):
+        seen["tracked"] = tracked
+        return (None, None, None, 0)
+
+    monkeypatch.setattr(start, "initial_guess", lambda *args: (None, None, None))
+    monkeypatch.setattr(start, "staged_start", staged)
+    monkeypatch.setattr(start, "closed_loop_problem", lambda *args, **kwargs: "problem")
+    start.identification_problem(trial, None, None, initial_gains=Gains(),
+                                 strategy=StartStrategy(stage0_tracks_raw=raw))
+    low_passed = start.lowpass(trial.q, trial.sample_rate_hz, 6.0)
+    expected = trial.q if raw else low_passed
+    np.testing.assert_allclose(seen["tracked"].q, expected, rtol=0, atol=1e-12)
+    assert not np.allclose(trial.q, low_passed, atol=1e-6)  # the two targets differ

@@ -45,6 +45,10 @@ class StartStrategy:
         "start's values (a feasible closed-loop motion to start from)")
     stage0_cutoff_hz: float = setting(6.0,
         "low-pass cutoff (Hz) of the data the start follows and stage 0 tracks")
+    stage0_tracks_raw: bool = setting(False,
+        "stage 0 tracks the raw data instead of the low-passed data (its torques are "
+        "smooth, so its motion does not follow the noise; the guess it starts from is "
+        "still low-passed)")
     state_perturbation_deg: float = setting(0.5,
         "standard deviation (deg) of the smooth random perturbation of the start's "
         "angles")
@@ -120,8 +124,9 @@ def staged_start(trial: Trial, smooth: Trial, model: GaitModel, swing_path: Swin
     ``strategy.fixed_gain_stage``) the closed loop with the gains fixed at ``initial_gains``.
 
     Stage 0: every joint open-loop with smooth per-node torques, tracking all nine coordinates
-    of the low-passed data ``smooth`` — a smooth, dynamically consistent motion close to the
-    data (from raw data the first Newton steps wander into poor local minima). It has no
+    of ``smooth`` (the low-passed data, or the raw data with ``stage0_tracks_raw``) — a
+    smooth, dynamically consistent motion close to the data (a guess that follows the raw
+    data sends the first Newton steps into poor local minima). It has no
     contact constraints: they make this stage's touchdowns worse, not better. A stage that
     fails leaves the guess as it was.
     """
@@ -175,8 +180,9 @@ def identification_problem(trial: Trial, model: GaitModel, swing_path: SwingPath
     guess = initial_guess(smooth, model, rng, strategy.state_perturbation_deg)
     iterations = 0
     if strategy.homotopy:
-        *guess, iterations = staged_start(trial, smooth, model, swing_path, initial_gains, guess,
-                                          formulation, strategy, backend)
+        tracked = trial if strategy.stage0_tracks_raw else smooth
+        *guess, iterations = staged_start(trial, tracked, model, swing_path, initial_gains,
+                                          guess, formulation, strategy, backend)
     problem = closed_loop_problem(trial, model, swing_path, formulation, *guess,
                                   gain_guess=initial_gains)
     return problem, initial_gains, iterations

@@ -39,7 +39,7 @@ IDENTIFICATION_KEYS: dict[str, type | tuple[type, ...]] = {
     "torque_knot_interval": int, "contact_constraints": bool, "contact_margin_bw": float,
     "contact_threshold_bw": float, "torque_rate_weight": float, "torque_weight": float,
     "fixed_gain_stage": bool, "homotopy": bool, "stage0_cutoff_hz": float,
-    "state_perturbation_deg": float,
+    "stage0_tracks_raw": bool, "state_perturbation_deg": float,
 }
 """Identification settings a study file may set (fields of pinid's ``Formulation`` and
 ``StartStrategy``)."""
