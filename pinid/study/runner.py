@@ -6,7 +6,8 @@ writes results (atomically, by content key; :mod:`pinid.study.store`), so worker
 shared file system and a crash, a kill or a Ctrl-C loses only the tasks in flight: the next run
 finds every finished result by its key and submits only the rest. A task that raises, or whose
 worker dies (``KilledWorker``), is recorded in ``failures/`` with its error and retried by the
-next run; the rest of the study goes on.
+next run; the rest of the study goes on. A task Dask cancels instead (queued on a worker that
+died) has no exception of its own and is recorded as :class:`LostTask`.
 """
 
 from __future__ import annotations
