@@ -113,19 +113,24 @@ def main() -> None:
             truth_rms = joint_rms_deg(np.asarray(trial.truth["q"], float).T, trial)
             truth_row, objective, violation = from_truth_motion(trial, model, path)
             bar.update()
-            rows = [("truth motion", truth_row)]
-            for name, strategy in (("staged", StartStrategy()),
-                                   ("staged, raw stage 0", StartStrategy(stage0_tracks_raw=True))):
-                rows.append((name, from_staged_start(trial, model, path, strategy)))
-                bar.update()
             tqdm.write(f"\n== {label}, {trial.duration_s:g} s: truth RMS {truth_rms:.3f}°, "
                        f"objective at the truth {objective:.4f} (max violation {violation:.1e})")
             tqdm.write(f"{'from':22s} {'status':>15s} {'it':>5s} {'time':>6s} {'objective':>9s} "
                        f"{'RMS':>7s} | gain error % {header}")
-            for name, (status, iterations, seconds, final, rms, gains) in rows:
-                text = errors_text(gains, truth) if gains else "(no gains)"
-                tqdm.write(f"{name:22s} {status:>15s} {iterations:5d} {seconds:5.0f}s "
-                           f"{final:9.4f} {rms:6.3f}° | {text:>20s}")
+            write_row("truth motion", truth_row, truth)
+            for name, strategy in (("staged", StartStrategy()),
+                                   ("staged, raw stage 0", StartStrategy(stage0_tracks_raw=True))):
+                write_row(name, from_staged_start(trial, model, path, strategy), truth)
+                bar.update()
+
+
+def write_row(name: str, row: tuple, truth: dict) -> None:
+    from tqdm import tqdm
+
+    status, iterations, seconds, final, rms, gains = row
+    text = errors_text(gains, truth) if gains else "(no gains)"
+    tqdm.write(f"{name:22s} {status:>15s} {iterations:5d} {seconds:5.0f}s {final:9.4f} "
+               f"{rms:6.3f}° | {text:>20s}")
 
 
 if __name__ == "__main__":
