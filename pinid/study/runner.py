@@ -177,11 +177,11 @@ def _record(future, kind: str, key: str, context: dict, store: ResultStore,
         else:
             store.write(kind, key, result)
         return
+    task = {"periodic": "periodic gait", "trials": "trial", "starts": "start"}[kind]
     error = future.exception() if future.status == "error" else None
     if error is None:  # cancelled: lost with a worker, or its input was
-        error = LostTask(f"the {kind[:-1]} task was {future.status} before it finished "
-                          "(its worker or its input was lost); the next run retries it")
-    task = {"periodic": "periodic gait", "trials": "trial", "starts": "start"}[kind]
+        error = LostTask(f"the {task} task was {future.status} before it finished "
+                         "(its worker or its input was lost); the next run retries it")
     if kind != "starts":  # a periodic gait's or trial's failure fails the trial's starts
         failed_trials.add(context["trial_id"])
     else:
