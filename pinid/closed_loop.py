@@ -49,16 +49,25 @@ def masked_torque_rate(tau_open, active: np.ndarray, sample_rate_hz: float):
     return rate * both
 
 
-def torque_knots(nodes: int, interval: int) -> np.ndarray:
+def torque_knots(nodes: int, interval: int, breaks=()) -> np.ndarray:
     """Node indices of the knots of piecewise-linear open-loop torques: every ``interval``
-    nodes, and the last node."""
-    knots = np.arange(0, nodes, interval)
-    return knots if knots[-1] == nodes - 1 else np.append(knots, nodes - 1)
+    nodes, the last node, and the nodes ``breaks`` (sorted, without repeats)."""
+    knots = np.union1d(np.arange(0, nodes, interval), [nodes - 1])
+    return np.union1d(knots, np.asarray(breaks, dtype=int)).astype(int)
 
 
-def knot_basis(nodes: int, interval: int) -> np.ndarray:
-    """Linear-interpolation matrix B (knots × nodes): torques at the nodes = knot values @ B."""
-    knots = torque_knots(nodes, interval)
+def phase_change_nodes(active: np.ndarray) -> np.ndarray:
+    """The nodes on both sides of every switch between open-loop and PD control (``active``:
+    6 × N, :meth:`PhaseSchedule.torque_active`): a toe-off's and a heel strike's last node of
+    the old phase and first node of the new one."""
+    switch = np.flatnonzero((active[:, 1:] != active[:, :-1]).any(axis=0)) + 1
+    return np.union1d(switch - 1, switch).astype(int)
+
+
+def knot_basis(nodes: int, interval: int, breaks=()) -> np.ndarray:
+    """Linear-interpolation matrix B (knots × nodes): torques at the nodes = knot values @ B;
+    knots as :func:`torque_knots`."""
+    knots = torque_knots(nodes, interval, breaks)
     basis = np.zeros((len(knots), nodes))
     for i in range(len(knots)):
         hat = np.zeros(len(knots))
@@ -99,10 +108,11 @@ class ClosedLoopProblem:
 
 
 def _add_open_loop_torques(variables: Variables, active: np.ndarray, tau_guess: np.ndarray,
-                           torque_bound_nm: float, torque_knot_interval: int | None
-                           ) -> np.ndarray | None:
+                           torque_bound_nm: float, torque_knot_interval: int | None,
+                           knots_at_phase_changes: bool = False) -> np.ndarray | None:
     """Add the open-loop torque unknowns: per node, or knot values of piecewise-linear torques
-    (then the knot basis is returned)."""
+    (then the knot basis is returned), with knots also at the phase changes if
+    ``knots_at_phase_changes``."""
     nodes = variables.nodes
     if torque_knot_interval is None:
         torque_limit = np.where(active, torque_bound_nm, 0.0)
@@ -112,7 +122,8 @@ def _add_open_loop_torques(variables: Variables, active: np.ndarray, tau_guess: 
     if not 1 <= int(torque_knot_interval) <= nodes - 1:
         raise InputError("torque_knot_interval", f"{torque_knot_interval} is out of range",
                          f"1 to {nodes - 1} nodes")
-    basis = knot_basis(nodes, int(torque_knot_interval))
+    breaks = phase_change_nodes(active) if knots_at_phase_changes else ()
+    basis = knot_basis(nodes, int(torque_knot_interval), breaks)
     # A knot is free for a joint where its hat function touches an open-loop node.
     used = (active.astype(float) @ basis.T) > 0
     knot_limit = np.where(used, torque_bound_nm, 0.0)
@@ -202,6 +213,7 @@ def build_closed_loop_problem(
     contact_margin_bw: float | None = None,
     contact_threshold_bw: float = CONTACT_THRESHOLD_BW,
     torque_knot_interval: int | None = None,
+    torque_knots_at_phase_changes: bool = False,
 ) -> ClosedLoopProblem:
     """Build the closed-loop NLP; ``gains=None`` makes the gains unknowns (identification).
 
@@ -215,7 +227,11 @@ def build_closed_loop_problem(
 
     ``torque_knot_interval`` (nodes): the open-loop torques are piecewise linear between knots
     every that many nodes (:func:`knot_basis`) instead of free at every node — fewer unknowns
-    and no high-frequency content that could follow measurement noise.
+    and no high-frequency content that could follow measurement noise. With
+    ``torque_knots_at_phase_changes`` there are knots also on both sides of every toe-off and
+    heel strike (:func:`phase_change_nodes`), so the torques may change slope where the
+    contacts change (measured: M5's 6-s synthetic closed loop at 1.2 m/s ends at IPOPT's
+    iteration limit without them and converges in 50 iterations with them).
     """
     nodes = len(time_s)
     h = float(time_s[1] - time_s[0])
@@ -230,7 +246,7 @@ def build_closed_loop_problem(
     variables.add("q", NQ, nodes, q_low[:, None], q_high[:, None], q_guess)
     variables.add("v", NQ, nodes, -VELOCITY_LIMIT_RADPS, VELOCITY_LIMIT_RADPS, v_guess)
     basis = _add_open_loop_torques(variables, active, tau_guess, torque_bound_nm,
-                                   torque_knot_interval)
+                                   torque_knot_interval, torque_knots_at_phase_changes)
     free = gains is None
     if free:
         bounds = {**GAIN_BOUNDS, **(gain_bounds or {})}

@@ -59,6 +59,9 @@ class SyntheticSettings:
     torque_knot_interval: int | None = setting(5,
         "open-loop torques piecewise linear with knots this many nodes apart (None: "
         "free at every node); the identification's default too")
+    torque_knots_at_phase_changes: bool = setting(False,
+        "with knotted torques, knots also on both sides of every toe-off and heel strike "
+        "(identify such a trial with the same setting)")
     contact_margin_bw: float = setting(0.01,
         "margin (body weights) of the contact-phase constraints, so that the events "
         "detected from the motion's forces reproduce its phases")
@@ -204,7 +207,9 @@ def _solve_with_settled_phases(model, time_s, belt, schedule, path, target, gues
                                             _synthetic_objective(schedule, target, settings),
                                             *guess, gains=settings.gains,
                                             contact_margin_bw=settings.contact_margin_bw,
-                                            torque_knot_interval=settings.torque_knot_interval)
+                                            torque_knot_interval=settings.torque_knot_interval,
+                                            torque_knots_at_phase_changes=(
+                                                settings.torque_knots_at_phase_changes))
         result = solver.solve(problem.nlp)
         iterations += result.iterations
         if not result.converged:
@@ -238,6 +243,7 @@ def make_synthetic_trial(
     periodic: PeriodicGait | None = None,
     torque_rate_weight: float = _DEFAULTS.torque_rate_weight,
     torque_knot_interval: int | None = _DEFAULTS.torque_knot_interval,
+    torque_knots_at_phase_changes: bool = _DEFAULTS.torque_knots_at_phase_changes,
 ) -> SyntheticTrial:
     """A perturbed trial made by the closed loop with ``gains`` (see the module docstring);
     the arguments are :class:`SyntheticSettings`' fields.
@@ -247,7 +253,8 @@ def make_synthetic_trial(
     """
     settings = SyntheticSettings(belt_speed_mps, duration_s, gains, noise_deg, belt_std_mps,
                                  seed=seed, torque_rate_weight=torque_rate_weight,
-                                 torque_knot_interval=torque_knot_interval)
+                                 torque_knot_interval=torque_knot_interval,
+                                 torque_knots_at_phase_changes=torque_knots_at_phase_changes)
     speed, duration, noise = settings.belt_speed_mps, settings.duration_s, settings.noise_deg
     start = time.perf_counter()
     say = print if progress else (lambda *a, **k: None)
@@ -287,6 +294,7 @@ def make_synthetic_trial(
         "swing_path": swing_fit.path.to_dict(),
         "torque_rate_weight": torque_rate_weight,
         "torque_knot_interval": torque_knot_interval,
+        "torque_knots_at_phase_changes": torque_knots_at_phase_changes,
         "q": q.T, "v": v.T, "tau": tau.T,
         "grf": {"time_s": time_s, "forces": grf.T},
         "contact": model.contact.to_dict() if model.contact else None,

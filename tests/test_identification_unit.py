@@ -123,6 +123,8 @@ def test_synthetic_and_identification_share_the_torque_knots():
     from pinid.synthetic import SyntheticSettings
 
     assert SyntheticSettings().torque_knot_interval == Formulation().torque_knot_interval
+    assert (SyntheticSettings().torque_knots_at_phase_changes
+            == Formulation().torque_knots_at_phase_changes)
     with pytest.raises(InputError, match="belt_speed_mps"):
         SyntheticSettings(belt_speed_mps=3.0)
 
@@ -162,6 +164,10 @@ def test_command_line_defaults_come_from_the_settings():
     paper = formulation_from_args(parser.parse_args(
         ["identify", "t.json", "--torque-knots", "1", "--no-contact-constraints", "-o", "r"]))
     assert paper.torque_knot_interval == 1 and paper.contact_margin_bw is None
+    assert not paper.torque_knots_at_phase_changes
+    kinked = formulation_from_args(parser.parse_args(["identify", "t.json", "--phase-knots",
+                                                      "-o", "r"]))
+    assert kinked.torque_knots_at_phase_changes
 
 
 def test_start_gains_informed_random_and_truth(monkeypatch):

@@ -1,10 +1,11 @@
-"""The smoke study end to end: F1 and M5 at 0.8 and 1.2 m/s × 2 starts, 2-s trials with the S5
+"""The smoke study end to end: F1 and M3 at 0.8 and 1.2 m/s × 2 starts, 2-s trials with the S5
 periods (so 6-s synthetic trials), through ``pinid study run`` and ``pinid study report``; a
-SIGKILL and a resume; a separately started Dask scheduler and worker.
+SIGKILL and a resume; a separately started Dask scheduler and worker: 4 trials × 3 periods × 2
+starts = 24 starts.
 
-M5 at 1.2 m/s is left out: its 6-s closed-loop synthesis (drawn truth, direct periodic gait,
-IPOPT on the expanded graph) did not converge in IPOPT's 3000 iterations (12 CPU-minutes,
-measured), so the smoke study has 3 trials and 18 starts.
+M3 stands in for M5 of earlier versions: M5's 6-s closed-loop synthesis at 1.2 m/s (drawn truth,
+IPOPT on the expanded graph) ends at IPOPT's iteration limit with either periodic gait, two belt
+seeds and up to 8000 iterations (measured; the README's study section says so).
 
 CI time is shared: one module-scoped uninterrupted run synthesizes the trials and solves every
 start; the kill and cluster tests copy its trials and every start but F1's four period-1
@@ -39,6 +40,9 @@ distributed = pytest.importorskip("distributed")
 PINID_HOME = str(Path(pinid.__file__).resolve().parents[1])
 """Where the pinid under test lives (the installed copy, or a source tree that holds the built
 bridge): the CLI, the scheduler and the worker import the same one."""
+STARTS = 24
+"""Starts in the smoke study (4 trials × 3 periods × 2 starts); 4 of them are F1's on
+period 1 (:func:`recomputed`)."""
 ENV = {**os.environ, "PYTHONPATH": PINID_HOME}
 PINID = [sys.executable, "-P", "-m", "pinid.cli"]
 REPORT_FILES = ["index.md", "starts.csv", "table2_best_r2.csv", "table2_best_r2.md",
@@ -60,11 +64,9 @@ def pinid(*args, check=True, **kwargs):
 
 
 def smoke_study(path: Path) -> Path:
-    pinid("study", "init", "--participants", "F1", "M5", "--speeds", "0.8", "1.2",
+    pinid("study", "init", "--participants", "F1", "M3", "--speeds", "0.8", "1.2",
           "--duration", "2", "--starts", "2", "-o", path)
     data = tomllib.loads(path.read_text())
-    data["trials"] = [t for t in data["trials"]
-                      if (t["participant"], t["speed_mps"]) != ("M5", 1.2)]
     truths = [t["gains"] for t in data["trials"]]
     data["synthesis"]["periodic_gait"] = "direct"
     data["solver"]["options"] = {"max_iter": 150}
@@ -134,8 +136,9 @@ def reference(tmp_path_factory):
 def test_the_smoke_study_runs_and_reports_every_table_and_figure(reference):
     run, results = reference["run"], reference["results"]
     assert run.returncode == 0, run.stdout + run.stderr[-3000:]
-    assert "18 in the study, 0 already finished, 18 computed, 0 failed; 3 trials" in run.stdout
-    assert len(starts_on_disk(results)) == 18
+    assert (f"{STARTS} in the study, 0 already finished, {STARTS} computed, 0 failed; 4 trials"
+            in run.stdout)
+    assert len(starts_on_disk(results)) == STARTS
     report = reference["folder"] / "report"
     for name in REPORT_FILES:
         assert (report / name).is_file() and (report / name).stat().st_size > 0, name
@@ -176,10 +179,11 @@ def test_a_killed_run_resumes_without_recomputing_and_ends_as_the_uninterrupted_
         process.wait()
     before = {k: (p.stat().st_ino, p.stat().st_mtime_ns) for k, p in
               starts_on_disk(folder).items()}
-    assert copied < len(before) < 18, "the kill came too late to interrupt anything"
+    assert copied < len(before) < STARTS, "the kill came too late to interrupt anything"
     rerun = pinid("study", "run", reference["study"], "--out", folder, "--workers", "1",
                   "--quiet")
-    assert (f"18 in the study, {len(before)} already finished, {18 - len(before)} computed, "
+    assert (f"{STARTS} in the study, {len(before)} already finished, "
+            f"{STARTS - len(before)} computed, "
             "0 failed; 0 trials") in rerun.stdout
     after = starts_on_disk(folder)
     assert all((after[k].stat().st_ino, after[k].stat().st_mtime_ns) == v
@@ -236,14 +240,14 @@ def test_a_separate_scheduler_and_worker_give_the_same_results_and_record_a_rais
             first = pinid("study", "run", reference["study"], "--out", folder, "--scheduler",
                           address, "--quiet", check=False)
             assert first.returncode == 1, first.stdout + first.stderr[-2000:]
-            assert "14 already finished, 3 computed, 1 failed" in first.stdout
+            assert f"{STARTS - 4} already finished, 3 computed, 1 failed" in first.stdout
             record = json.loads((folder / "failures" / f"{failing['key']}.json").read_text())
             assert record["error_type"] == "RuntimeError"
             assert record["error"] == "injected failure" and record["seed"] == failing["seed"]
             client.run(remove_fault)
             second = pinid("study", "run", reference["study"], "--out", folder,
                            "--scheduler", address, "--quiet")
-            assert "17 already finished, 1 computed, 0 failed" in second.stdout
+            assert f"{STARTS - 1} already finished, 1 computed, 0 failed" in second.stdout
     finally:
         for process in (worker, scheduler):
             os.killpg(process.pid, signal.SIGTERM)

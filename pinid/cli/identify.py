@@ -43,7 +43,8 @@ def formulation_from_args(args: argparse.Namespace):
     from ..identification import Formulation
 
     contact = {"contact_margin_bw": None} if args.no_contact_constraints else {}
-    return Formulation(torque_knot_interval=args.torque_knots, **contact)
+    return Formulation(torque_knot_interval=args.torque_knots,
+                       torque_knots_at_phase_changes=args.phase_knots, **contact)
 
 
 def add_parser(subcommands) -> argparse.ArgumentParser:
@@ -65,6 +66,8 @@ def add_parser(subcommands) -> argparse.ArgumentParser:
     parser.add_argument("--torque-knots", type=int, metavar="NODES",
                         default=default(Formulation, "torque_knot_interval"),
                         help=field_help(Formulation, "torque_knot_interval"))
+    parser.add_argument("--phase-knots", action="store_true",
+                        help=field_help(Formulation, "torque_knots_at_phase_changes"))
     parser.add_argument("--no-contact-constraints", action="store_true",
                         help="drop the contact-phase constraints (the paper's problem); "
                              "without this flag: " + field_help(Formulation, "contact_margin_bw"))

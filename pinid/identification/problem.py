@@ -36,6 +36,7 @@ def closed_loop_problem(trial: Trial, model: GaitModel, swing_path: SwingPath,
         model, trial.time_s, trial.belt_speed_mps, schedule, swing_path, objective,
         q, v, tau, gains=gains, gain_guess=gain_guess, gain_bounds=formulation.gain_bounds,
         torque_knot_interval=formulation.torque_knot_interval,
+        torque_knots_at_phase_changes=formulation.torque_knots_at_phase_changes,
         contact_margin_bw=formulation.contact_margin_bw,
         contact_threshold_bw=formulation.contact_threshold_bw)
 

@@ -36,7 +36,8 @@ SEXES: tuple[str, ...] = ("female", "male", "unspecified")
 PERIODIC_METHODS: tuple[str, ...] = ("continuation", "direct")
 SWING_PATHS: tuple[str, ...] = ("auto", "stored", "fit")
 IDENTIFICATION_KEYS: dict[str, type | tuple[type, ...]] = {
-    "torque_knot_interval": int, "contact_constraints": bool, "contact_margin_bw": float,
+    "torque_knot_interval": int, "torque_knots_at_phase_changes": bool,
+    "contact_constraints": bool, "contact_margin_bw": float,
     "contact_threshold_bw": float, "torque_rate_weight": float, "torque_weight": float,
     "fixed_gain_stage": bool, "homotopy": bool, "stage0_cutoff_hz": float,
     "stage0_tracks_raw": bool, "state_perturbation_deg": float,
