@@ -20,7 +20,8 @@ against the noisy data, each start's RMS, status, gains' errors, iterations per 
 time. Then per strategy: the fraction of starts within 5 % of the trial's best RMS (over every
 strategy), the fraction of trials whose best start of that strategy recovers the truth (P1, P2
 within 2 %, each PD gain within 3 standard errors or on a bound), mean iterations per stage and
-mean time per start. ``--output`` stores every start as JSON.
+mean time per start. ``--output`` stores every start as JSON. ``--phase-knots`` synthesizes and
+identifies with torque knots also at the phase changes (``torque_knots_at_phase_changes``).
 """
 
 from __future__ import annotations
@@ -40,7 +41,12 @@ from backends import Backend, get_backend  # noqa: E402
 from pinid import Participant  # noqa: E402
 from pinid.benchmark import cache_dir  # noqa: E402
 from pinid.gains import GAIN_BOUNDS, GAIN_NAMES, Gains  # noqa: E402
-from pinid.identification import fit_metrics, perturbed_gains, solve_start  # noqa: E402
+from pinid.identification import (  # noqa: E402
+    Formulation,
+    fit_metrics,
+    perturbed_gains,
+    solve_start,
+)
 from pinid.identification.informed import informed_gains  # noqa: E402
 from pinid.io.atomic import write_text_atomic  # noqa: E402
 from pinid.model import GaitModel  # noqa: E402
@@ -86,19 +92,20 @@ class TrialCase:
     starts: list[dict] = field(default_factory=list)
 
 
-def make_case(spec: str, duration_s: float, seed: int) -> TrialCase:
+def make_case(spec: str, duration_s: float, seed: int, phase_knots: bool = False) -> TrialCase:
     """The (cached) synthetic trial of ``height:mass:speed`` and its informed start."""
     height, mass, speed = (float(x) for x in spec.split(":"))
     participant = Participant(height, mass, f"B{height:.2f}_{mass:.0f}")
     model = GaitModel.from_participant(participant)
     path = cache_dir() / f"basins_{height:.2f}m_{mass:.1f}kg_{speed:.2f}mps_{duration_s:g}s_" \
-                         f"seed{seed}.json"
+                         f"seed{seed}{'_phase_knots' if phase_knots else ''}.json"
     if path.exists():
         trial = load_trial(path)
     else:
         print(f"making {path.name} ...", flush=True)
         start = time.perf_counter()
-        trial = make_synthetic_trial(model, participant, speed, duration_s, seed=seed).trial
+        trial = make_synthetic_trial(model, participant, speed, duration_s, seed=seed,
+                                     torque_knots_at_phase_changes=phase_knots).trial
         save_trial(trial, path)
         print(f"  made in {time.perf_counter() - start:.0f} s", flush=True)
     swing_path = SwingPath.from_dict(trial.truth["swing_path"])
@@ -139,10 +146,10 @@ def recovered(start: dict, truth: dict) -> bool:
 
 
 def run_start(case: TrialCase, strategy: str, seed: int, gains: Gains | None,
-              options: dict) -> dict:
+              options: dict, formulation: Formulation | None = None) -> dict:
     backend = RecordingBackend(get_backend("ipopt", **options))
     result = solve_start(case.trial, case.model, case.path, seed, initial_gains=gains,
-                         backend=backend)
+                         formulation=formulation, backend=backend)
     return {"trial": case.label, "strategy": strategy, "seed": seed,
             "initial_gains": result.initial_gains, "gains": result.gains,
             "standard_errors": result.gain_standard_errors, "status": result.status,
@@ -204,10 +211,15 @@ def main() -> None:
                         choices=STRATEGIES)
     parser.add_argument("--max-iter", type=int, default=3000, help="IPOPT iterations per stage")
     parser.add_argument("--output", type=Path, help="JSON file of every start")
+    parser.add_argument("--phase-knots", action="store_true",
+                        help="torque knots also at the phase changes (synthesis and "
+                             "identification)")
     args = parser.parse_args()
     from tqdm import tqdm
 
-    cases = [make_case(spec, args.duration, args.seed) for spec in args.trials]
+    cases = [make_case(spec, args.duration, args.seed, args.phase_knots)
+             for spec in args.trials]
+    formulation = Formulation(torque_knots_at_phase_changes=args.phase_knots)
     jobs = [(case, strategy, seed, gains) for case in cases for strategy in args.strategies
             for seed, gains in enumerate(start_gains(case, strategy, args.starts, args.seed),
                                          start=1)]
@@ -215,7 +227,7 @@ def main() -> None:
     with tqdm(jobs, desc="starts", unit="start") as bar:
         for case, strategy, seed, gains in bar:
             bar.set_postfix_str(f"{case.label} {strategy} {seed}")
-            case.starts.append(run_start(case, strategy, seed, gains, options))
+            case.starts.append(run_start(case, strategy, seed, gains, options, formulation))
             if args.output:
                 write_text_atomic(args.output, json.dumps(
                     [s for c in cases for s in c.starts], indent=1))
