@@ -73,3 +73,29 @@ def test_dependent_active_constraints_are_a_clear_error():
               x0=[1.0, 2.0], residuals=residuals)
     with pytest.raises(PinidError, match="singular"):
         least_squares_covariance(nlp, [1.0, 2.0], [0], 0.1)
+
+
+@pytest.mark.parametrize("phase_knots", [False, True, None])
+def test_expected_errors_use_the_trials_own_torque_knots(monkeypatch, phase_knots):
+    """The truth lies in the model class only if the standard errors are computed with the
+    knots the trial was made with."""
+    from types import SimpleNamespace
+
+    import pinid.identification.uncertainty as uncertainty
+    from pinid.synthetic import TRUE_GAINS
+
+    seen = {}
+
+    def capture(trial, model, path, formulation, *args, **kwargs):
+        seen["formulation"] = formulation
+        raise RuntimeError("captured")
+
+    monkeypatch.setattr(uncertainty, "closed_loop_problem", capture)
+    truth = {"gains": TRUE_GAINS.to_dict(), "q": np.zeros((3, 9)), "v": np.zeros((3, 9)),
+             "tau": np.zeros((3, 6)), "noise_deg": 0.5,
+             "swing_path": {"forward": [0.0, 1.0], "lift": [0.0, 0.0]}}
+    if phase_knots is not None:
+        truth["torque_knots_at_phase_changes"] = phase_knots
+    with pytest.raises(RuntimeError, match="captured"):
+        uncertainty.expected_standard_errors(SimpleNamespace(truth=truth), model=None)
+    assert seen["formulation"].torque_knots_at_phase_changes is bool(phase_knots)

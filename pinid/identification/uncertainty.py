@@ -134,6 +134,8 @@ def expected_standard_errors(trial: Trial, model: GaitModel, noise_deg: float | 
     synthetic ``trial``, from its true motion and gains: how far angle noise of ``noise_deg``
     (default: the trial's own) moves the least-squares estimate, to first order. A design
     tool — e.g. whether a trial's duration and noise can pin the gains to 10 %.
+    ``formulation`` defaults to pinid's, with the trial's own torque knots at the phase changes
+    (``truth["torque_knots_at_phase_changes"]``), so that the truth lies in its model class.
     """
     truth = trial.truth or {}
     missing = [k for k in ("gains", "q", "v", "tau", "swing_path") if k not in truth]
@@ -148,5 +150,7 @@ def expected_standard_errors(trial: Trial, model: GaitModel, noise_deg: float | 
     # At the truth the open-loop torques are the true total torques outside the PD rows; the
     # builder's guess drops the PD rows and fits the knots, so x0 is the true solution.
     problem = closed_loop_problem(trial, model, SwingPath.from_dict(truth["swing_path"]),
-                                  formulation or Formulation(), q, v, tau, gain_guess=gains)
+                                  formulation or Formulation(torque_knots_at_phase_changes=bool(
+                                      truth.get("torque_knots_at_phase_changes", False))),
+                                  q, v, tau, gain_guess=gains)
     return gain_standard_errors(problem, problem.nlp.x0, float(noise))
