@@ -36,10 +36,9 @@ class Formulation:
     (0.1 s at 50 Hz, the default of :class:`~pinid.synthetic.SyntheticSettings` too, so
     synthetic truths lie in the identified model class) cannot; further knots at the phase
     changes (``torque_knots_at_phase_changes``, off by default) let the torques change slope
-    at each toe-off and heel strike. The contact
-    constraints make the identified motion touch down when the data does. The torque-rate
-    prior is 0 because knotted torques cannot follow the noise anyway; 0.1 suits per-node
-    torques.
+    at each toe-off and heel strike. The contact constraints make the identified motion touch
+    down when the data does. The torque-rate prior is 0 because knotted torques cannot follow
+    the noise anyway; 0.1 suits per-node torques.
     """
 
     torque_knot_interval: int | None = setting(5,
@@ -47,8 +46,8 @@ class Formulation:
         "at 50 Hz; 1 or None = one per node, as the paper)")
     torque_knots_at_phase_changes: bool = setting(False,
         "with knotted torques, knots also on both sides of every toe-off and heel strike, "
-        "so the torques may change slope where the contacts change (about doubles the PD "
-        "gains' standard errors; use it on trials synthesized with it)")
+        "so the torques may change slope where the contacts change (the gains' standard "
+        "errors grow up to 2.4x; use it on trials synthesized with it)")
     contact_margin_bw: float | None = setting(0.0,
         "margin (body weights) by which each leg's vertical model load stays above the "
         "contact threshold at the trial's stance nodes and below it in swing; None: "
