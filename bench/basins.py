@@ -20,8 +20,9 @@ against the noisy data, each start's RMS, status, gains' errors, iterations per 
 time. Then per strategy: the fraction of starts within 5 % of the trial's best RMS (over every
 strategy), the fraction of trials whose best start of that strategy recovers the truth (P1, P2
 within 2 %, each PD gain within 3 standard errors or on a bound), mean iterations per stage and
-mean time per start. ``--output`` stores every start as JSON. ``--phase-knots`` synthesizes and
-identifies with torque knots also at the phase changes (``torque_knots_at_phase_changes``).
+mean time per start. ``--output`` stores every start as JSON. ``--no-phase-knots`` synthesizes
+and identifies without the torque knots at the phase changes (``torque_knots_at_phase_changes``,
+on by default), as pinid did before.
 """
 
 from __future__ import annotations
@@ -211,9 +212,10 @@ def main() -> None:
                         choices=STRATEGIES)
     parser.add_argument("--max-iter", type=int, default=3000, help="IPOPT iterations per stage")
     parser.add_argument("--output", type=Path, help="JSON file of every start")
-    parser.add_argument("--phase-knots", action="store_true",
+    parser.add_argument("--phase-knots", action=argparse.BooleanOptionalAction,
+                        default=Formulation().torque_knots_at_phase_changes,
                         help="torque knots also at the phase changes (synthesis and "
-                             "identification)")
+                             "identification; default %(default)s)")
     args = parser.parse_args()
     from tqdm import tqdm
 

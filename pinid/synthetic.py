@@ -59,9 +59,9 @@ class SyntheticSettings:
     torque_knot_interval: int | None = setting(5,
         "open-loop torques piecewise linear with knots this many nodes apart (None: "
         "free at every node); the identification's default too")
-    torque_knots_at_phase_changes: bool = setting(False,
+    torque_knots_at_phase_changes: bool = setting(True,
         "with knotted torques, knots also on both sides of every toe-off and heel strike "
-        "(identify such a trial with the same setting)")
+        "(the identification's default too; without them a closed loop may not converge)")
     contact_margin_bw: float = setting(0.01,
         "margin (body weights) of the contact-phase constraints, so that the events "
         "detected from the motion's forces reproduce its phases")

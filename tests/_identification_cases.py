@@ -29,10 +29,10 @@ def relative_errors(gains) -> dict[str, float]:
 
 
 def assert_recovered(result) -> None:
-    """The measured guarantee of the best default-formulation start from wrong gains: P1, P2
-    within 2 %, hip gains within 10 %, knee gains within 25 % (at 0.5° noise their standard
-    errors are 13–26 %), R² ≥ 0.99, and every gain not on a bound within three standard errors
-    of the truth."""
+    """What a recovered trial means at 0.5° noise: the best start's P1, P2 within 2 %, R² ≥ 0.99,
+    and every PD gain not on a bound within three of its own standard errors of the truth (those
+    errors are 10–30 % of the PD gains on a 10-s trial, so a fixed percentage would either fail
+    the noise or pass a poor minimum)."""
     best = result.best
     assert best is not None, [s.message for s in result.starts]
     errors = relative_errors(best.gains)
@@ -42,15 +42,15 @@ def assert_recovered(result) -> None:
           {n: None if e is None else f"{100 * e / abs(truth[n]):.1f} %"
            for n, e in best.gain_standard_errors.items()})
     assert abs(errors["P1"]) < 0.02 and abs(errors["P2"]) < 0.02, errors
-    assert abs(errors["Kp_hip"]) < 0.10 and abs(errors["Kd_hip"]) < 0.10, errors
-    assert abs(errors["Kp_knee"]) < 0.25 and abs(errors["Kd_knee"]) < 0.25, errors
     assert best.r2 >= 0.99
-    # Each gain off the truth by no more than three of its own standard errors: the errors
-    # are what the noise explains. Not for a gain at (or within 1 % of the range of) a bound,
-    # whose estimate is cut off there rather than spread around the truth.
-    for name, standard_error in best.gain_standard_errors.items():
+    # Not for a gain at (or within 1 % of the range of) a bound, whose estimate is cut off
+    # there rather than spread around the truth.
+    for name in GAIN_NAMES[2:]:
         low, high = GAIN_BOUNDS[name]
         margin = min(best.gains[name] - low, high - best.gains[name])
-        if standard_error is not None and margin > 0.01 * (high - low):
-            assert abs(best.gains[name] - truth[name]) <= 3 * standard_error, (
-                name, best.gains[name], standard_error)
+        if margin <= 0.01 * (high - low):
+            continue
+        standard_error = best.gain_standard_errors[name]
+        assert standard_error is not None, name
+        assert abs(best.gains[name] - truth[name]) <= 3 * standard_error, (
+            name, best.gains[name], standard_error)

@@ -11,6 +11,8 @@ import sys
 
 import pytest
 
+from pinid.gains import GAIN_BOUNDS, GAIN_NAMES
+
 
 @pytest.mark.slow
 def test_demo_writes_every_output(tmp_path):
@@ -35,5 +37,13 @@ def test_demo_writes_every_output(tmp_path):
     for name in ("P1", "P2"):
         assert abs(best["gains"][name] - truth[name]) <= 0.02 * abs(truth[name]), (
             name, best["gains"][name], truth[name])
+    # recovered: each PD gain within three of its standard errors of the truth, or on a bound
+    # (measured: both starts converged to RMS 0.45°, every PD gain within 0.8 standard errors)
+    for name in GAIN_NAMES[2:]:
+        low, high = GAIN_BOUNDS[name]
+        value, error = best["gains"][name], best["gain_standard_errors"][name]
+        if min(value - low, high - value) > 0.01 * (high - low):
+            assert error is not None and abs(value - truth[name]) <= 3 * error, (
+                name, value, error, truth[name])
     assert "truth" in out.stdout and "SLIP" in out.stdout
     assert (folder / "slip" / "slip_report" / "identified.json").exists()

@@ -1,22 +1,22 @@
 """Identification of a synthetic F1 trial with the default starts a user gets, same-seed
 reproducibility and honest iteration limits (slow; run by .ci/run). 10 s at 1.2 m/s, 0.5°
-noise, pinid's default formulation (knotted open-loop torques, contact-phase rows, a
-fixed-gain stage).
+noise, pinid's default formulation (open-loop torques on knots every 0.1 s and on both sides of
+every phase change, contact-phase rows, a fixed-gain stage).
 
 Two starts, as ``pinid identify`` makes them: the informed estimate (least-squares P1, P2; the
 PD gains at the bounds' geometric centre, since 0.5° noise leaves the swing PD fit without
-information) and a copy perturbed around it. Measured (trial synthesized on the expanded SX
-graph, one process): start 1 843 iterations, 339 s, RMS 0.681°, P1 +0.7 %, P2 +0.1 %; start 2
-709 iterations, 354 s, RMS 0.597°, P1 −0.7 %, P2 +0.5 %. Both land in the foot-placement
-gains' basin, neither in the PD gains' (Kp_hip −21…−31 %, Kp_knee −38…+261 %; the truth's RMS
-is about 0.47°): the default starts give P1 and P2, not the PD gains, on this trial. Asserted:
-P1, P2 within 2 %, RMS under 1.5 × the noise (random starts' poor minima lie at 3.5–12°), the
-lowest-RMS converged start kept. Recovery of the PD gains from a wrong start is asserted on S1
-in ``test_identification_default.py``.
+information) and a copy perturbed around it. Measured (``pinid synth --participant F1`` then
+``pinid identify --starts 2``, one process each): the informed start converged after 800
+iterations, 380 s, RMS 0.441° (the truth's own 0.510°), P1 −0.25 %, P2 −0.13 %, Kp/Kd hip
++20.7 %/−2.8 %, Kp/Kd knee −26.4 %/−16.7 % (on its bound), every PD gain within 2.1 standard
+errors; the perturbed copy converged in a poorer minimum (RMS 0.986°). Without the knots at the
+phase changes neither start reached the truth's basin (RMS 0.60–0.68°, Kp_knee +261 %).
+Asserted: the trial recovered (P1, P2 within 2 %, each PD gain within three standard errors or
+on a bound), RMS under 1.5 × the noise, the lowest-RMS converged start kept.
 """
 
 import pytest
-from _identification_cases import F1, relative_errors, synthetic_trial
+from _identification_cases import F1, assert_recovered, synthetic_trial
 
 from backends import get_backend
 from pinid.identification import expected_standard_errors, identify
@@ -33,9 +33,9 @@ def synthetic():
 
 def test_default_starts_recover_the_gains_as_far_as_the_noise_allows(synthetic):
     """First the linearised standard errors at the truth, 0.5° noise on 10 s (measured P1
-    0.51 %, P2 0.23 %, Kp/Kd hip 9.5 %/6.0 %, Kp/Kd knee 25.9 %/13.4 %): P1, P2 are pinned far
-    below 2 %, while 10 % on the knee's PD gains is beyond what such a trial holds, whatever
-    the solver. Then what ``pinid identify`` does by default: two starts, the informed
+    0.70 %, P2 0.31 %, Kp/Kd hip 17.6 %/14.1 %, Kp/Kd knee 27.1 %/23.5 %): P1, P2 are pinned far
+    below 2 %, while 10 % on the PD gains is beyond what such a trial holds, whatever the
+    solver. Then what ``pinid identify`` does by default: two starts, the informed
     estimate and a copy perturbed around it, the best kept. (One test, not two: a third test
     in this file reorders pytest-xdist's schedule so that two long files queue on one
     worker.)"""
@@ -44,7 +44,7 @@ def test_default_starts_recover_the_gains_as_far_as_the_noise_allows(synthetic):
     relative = {n: errors[n] / TRUE_GAINS.to_dict()[n] for n in errors}
     print({n: f"{100 * e:.2f} %" for n, e in relative.items()})
     assert relative["P1"] < 0.01 and relative["P2"] < 0.01
-    assert 0.03 < relative["Kd_hip"] < 0.12 and 0.15 < relative["Kp_knee"] < 0.40
+    assert 0.07 < relative["Kd_hip"] < 0.28 and 0.15 < relative["Kp_knee"] < 0.40
     # half the noise, half the standard errors (the linearisation is exact in the noise)
     halved = expected_standard_errors(trial, model, noise_deg=0.25)
     assert halved["Kp_knee"] == pytest.approx(errors["Kp_knee"] / 2, rel=1e-9)
@@ -56,9 +56,8 @@ def test_default_starts_recover_the_gains_as_far_as_the_noise_allows(synthetic):
     assert result.starts_from == "informed" and len(result.starts) == 2
     converged = [s for s in result.starts if s.converged]
     assert result.best.rms_deg == min(s.rms_deg for s in converged)
-    errors = relative_errors(result.best.gains)
-    assert abs(errors["P1"]) < 0.02 and abs(errors["P2"]) < 0.02, errors
-    assert result.best.rms_deg < 1.5 * 0.5 and result.best.r2 >= 0.99
+    assert_recovered(result)
+    assert result.best.rms_deg < 1.5 * 0.5
     assert result.to_dict()["truth"]["gains"] == TRUE_GAINS.to_dict()
 
 

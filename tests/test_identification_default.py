@@ -5,12 +5,12 @@ a start 30–50 % off the truth (long: ``pytest -m long``, not run by .ci/run).
 The trial: a generic 1.80 m, 75 kg man, 10 s at 1.2 m/s, 0.5° noise, seed 1, made by the
 command a user runs. The identification: knotted open-loop torques, contact-phase rows, a
 fixed-gain stage before the gains are freed; one start (the first of ``WRONG``). Asserted: P1,
-P2 within 2 %, hip gains within 10 %, knee gains within 25 % (their standard errors at the
-truth are 13–26 %), every gain not on a bound within three of its standard errors. Measured
-(a clean-clone .ci/run on a 2-core machine): converged after 3587 iterations, 1230 s, RMS 0.472°, P1
-−0.2 %, P2 +0.2 %, Kp/Kd hip −4.3 %/−0.4 %, Kp/Kd knee −17.4 %/−16.7 %. That one start is
-more than a third of the slow suite's CPU time, so CI leaves it out. F1 (the default starts a
-user gets) is in ``test_identification.py``.
+P2 within 2 %, R² ≥ 0.99, every PD gain not on a bound within three of its standard errors.
+Measured before the torque knots at the phase changes became the default (a clean-clone
+.ci/run on a 2-core machine): converged after 3587 iterations, 1230 s, RMS 0.472°, P1 −0.2 %,
+P2 +0.2 %, Kp/Kd hip −4.3 %/−0.4 %, Kp/Kd knee −17.4 %/−16.7 %; not measured since. That one
+start is more than a third of the slow suite's CPU time, so CI leaves it out. F1 (the default
+starts a user gets) is in ``test_identification.py``.
 """
 
 import subprocess

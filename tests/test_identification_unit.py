@@ -164,10 +164,10 @@ def test_command_line_defaults_come_from_the_settings():
     paper = formulation_from_args(parser.parse_args(
         ["identify", "t.json", "--torque-knots", "1", "--no-contact-constraints", "-o", "r"]))
     assert paper.torque_knot_interval == 1 and paper.contact_margin_bw is None
-    assert not paper.torque_knots_at_phase_changes
-    kinked = formulation_from_args(parser.parse_args(["identify", "t.json", "--phase-knots",
+    assert formulation_from_args(identify_args).torque_knots_at_phase_changes
+    smooth = formulation_from_args(parser.parse_args(["identify", "t.json", "--no-phase-knots",
                                                       "-o", "r"]))
-    assert kinked.torque_knots_at_phase_changes
+    assert not smooth.torque_knots_at_phase_changes
 
 
 def test_start_gains_informed_random_and_truth(monkeypatch):

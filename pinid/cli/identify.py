@@ -66,7 +66,8 @@ def add_parser(subcommands) -> argparse.ArgumentParser:
     parser.add_argument("--torque-knots", type=int, metavar="NODES",
                         default=default(Formulation, "torque_knot_interval"),
                         help=field_help(Formulation, "torque_knot_interval"))
-    parser.add_argument("--phase-knots", action="store_true",
+    parser.add_argument("--phase-knots", action=argparse.BooleanOptionalAction,
+                        default=default(Formulation, "torque_knots_at_phase_changes"),
                         help=field_help(Formulation, "torque_knots_at_phase_changes"))
     parser.add_argument("--no-contact-constraints", action="store_true",
                         help="drop the contact-phase constraints (the paper's problem); "

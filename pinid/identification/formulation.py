@@ -34,9 +34,9 @@ class Formulation:
     contact_margin_bw=None, torque_rate_weight=0.1)`` is the gait paper's. With a free torque
     per node the fit follows the angle noise and biases the PD gains; knots every 5 nodes
     (0.1 s at 50 Hz, the default of :class:`~pinid.synthetic.SyntheticSettings` too, so
-    synthetic truths lie in the identified model class) cannot; further knots at the phase
-    changes (``torque_knots_at_phase_changes``, off by default) let the torques change slope
-    at each toe-off and heel strike. The contact constraints make the identified motion touch
+    synthetic truths lie in the identified model class) cannot; further knots on both sides
+    of each toe-off and heel strike (``torque_knots_at_phase_changes``) let the torques change
+    slope where the contacts change. The contact constraints make the identified motion touch
     down when the data does. The torque-rate prior is 0 because knotted torques cannot follow
     the noise anyway; 0.1 suits per-node torques.
     """
@@ -44,10 +44,10 @@ class Formulation:
     torque_knot_interval: int | None = setting(5,
         "open-loop torques piecewise linear with knots this many nodes apart (5 = 0.1 s "
         "at 50 Hz; 1 or None = one per node, as the paper)")
-    torque_knots_at_phase_changes: bool = setting(False,
+    torque_knots_at_phase_changes: bool = setting(True,
         "with knotted torques, knots also on both sides of every toe-off and heel strike, "
-        "so the torques may change slope where the contacts change (the gains' standard "
-        "errors grow up to 2.4x; use it on trials synthesized with it)")
+        "so the torques may change slope where the contacts change (the informed start then "
+        "finds the truth's basin; the gains' standard errors grow up to 2.4x)")
     contact_margin_bw: float | None = setting(0.0,
         "margin (body weights) by which each leg's vertical model load stays above the "
         "contact threshold at the trial's stance nodes and below it in swing; None: "
