@@ -1,11 +1,14 @@
-"""Synthesis cost: the closed-loop solve of ``pinid synth`` on the expanded SX graph (pinid's
-default) against the MX graph, measured in one run from the same periodic gait.
+"""Synthesis cost: the closed-loop solve of ``pinid synth`` as pinid makes it (expanded SX
+graph, torque knots every 0.1 s and at the phase changes) against the same without the knots at
+the phase changes (pinid before they became the default) and on the MX graph, measured in one
+run from the same periodic gait.
 
     python bench/synth.py [--duration 4] [--height 1.80 --mass 75 --speed 1.2]
+        [--configs default no-phase-knots mx]
 
-Printed per graph: the closed loop's wall time (solver build included), IPOPT iterations and
-time per iteration, then the ratio MX / SX. The periodic gait is solved once and shared, so
-only the closed loop is compared.
+Printed per configuration: the closed loop's wall time (solver build included), IPOPT
+iterations, time per iteration and status, then each one's time over the default's. The
+periodic gait is solved once and shared, so only the closed loop is compared.
 """
 
 from __future__ import annotations
@@ -22,6 +25,13 @@ from pinid.model import GaitModel  # noqa: E402
 from pinid.periodic import periodic_gait  # noqa: E402
 from pinid.synthetic import closed_loop_backend, make_synthetic_trial  # noqa: E402
 
+CONFIGS = {
+    "default": ("SX graph, knots at the phase changes (default)", None, True),
+    "no-phase-knots": ("SX graph, no knots at the phase changes", None, False),
+    "mx": ("MX graph, knots at the phase changes", False, True),
+}
+"""name: (label, ``closed_loop_backend``'s expand, ``torque_knots_at_phase_changes``)."""
+
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -29,6 +39,8 @@ def main() -> None:
     parser.add_argument("--height", type=float, default=1.80, help="body height (m)")
     parser.add_argument("--mass", type=float, default=75.0, help="body mass (kg)")
     parser.add_argument("--speed", type=float, default=1.2, help="mean belt speed (m/s)")
+    parser.add_argument("--configs", nargs="+", default=list(CONFIGS), choices=list(CONFIGS),
+                        help="configurations to compare (the first is the reference)")
     args = parser.parse_args()
     participant = Participant(args.height, args.mass, "bench")
     model = GaitModel.from_participant(participant)
@@ -36,17 +48,20 @@ def main() -> None:
     gait = periodic_gait(model, args.speed)
     print(f"periodic gait: {time.perf_counter() - start:.1f} s")
     times = {}
-    for graph, expand in (("SX", None), ("MX", False)):
+    for name in args.configs:
+        label, expand, phase_knots = CONFIGS[name]
         backend = closed_loop_backend("ipopt", expand=expand)
         start = time.perf_counter()
         made = make_synthetic_trial(model, participant, args.speed, args.duration,
-                                    periodic=gait, backend=backend)
-        times[graph] = time.perf_counter() - start
-        print(f"{graph}: closed loop {times[graph]:.1f} s, {made.iterations} iterations, "
-              f"{1e3 * times[graph] / max(made.iterations, 1):.0f} ms per iteration "
-              f"({made.solve_status})")
-    print(f"MX / SX: {times['MX'] / times['SX']:.2f}x")
-
+                                    periodic=gait, backend=backend,
+                                    torque_knots_at_phase_changes=phase_knots)
+        times[name] = time.perf_counter() - start
+        print(f"{label}: closed loop {times[name]:.1f} s, {made.iterations} iterations, "
+              f"{1e3 * times[name] / max(made.iterations, 1):.0f} ms per iteration "
+              f"({made.solve_status})", flush=True)
+    reference = args.configs[0]
+    for name in args.configs[1:]:
+        print(f"{name} / {reference}: {times[name] / times[reference]:.2f}x")
 
 if __name__ == "__main__":
     main()
