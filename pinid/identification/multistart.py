@@ -77,8 +77,9 @@ STARTS_FROM = ("informed", "random", "truth")
 """Where :func:`identify` takes its start gains from when none are given."""
 START_SPREAD: dict[str, float] = {"P1": 0.05, "P2": 0.05, "Kp_hip": 0.25, "Kd_hip": 0.25,
                                   "Kp_knee": 0.25, "Kd_knee": 0.25}
-"""Relative log-normal spread of the starts perturbed around the informed estimate or the truth:
-the estimate of P1, P2 is within about 15 % of the truth, that of the PD gains much less sure."""
+"""Relative log-normal spread of the starts perturbed around the informed estimate or the truth.
+The estimate of P1 was 13–29 % off the truth on 10-s synthetic trials at 0.8–1.6 m/s (P2 6–9 %),
+and the NLP corrected it each time; the PD gains' estimate is much less sure."""
 
 
 def perturbed_gains(centre: Gains, count: int, seed: int,
