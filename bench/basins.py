@@ -41,7 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from backends import Backend, get_backend  # noqa: E402
 from pinid import Participant  # noqa: E402
 from pinid.benchmark import cache_dir  # noqa: E402
-from pinid.gains import GAIN_BOUNDS, GAIN_NAMES, Gains  # noqa: E402
+from pinid.gains import GAIN_BOUNDS, GAIN_NAMES, Gains, unrecovered_gains  # noqa: E402
 from pinid.identification import (  # noqa: E402
     Formulation,
     fit_metrics,
@@ -132,18 +132,10 @@ def start_gains(case: TrialCase, strategy: str, count: int, seed: int) -> list[G
 
 def recovered(start: dict, truth: dict) -> bool:
     """P1, P2 within 2 %; each PD gain within 3 standard errors of the truth or on a bound."""
-    gains, errors = start["gains"], start["standard_errors"]
-    if not gains or start["status"] != "converged":
+    if not start["gains"] or start["status"] != "converged":
         return False
-    if any(abs(gains[n] - truth[n]) > P_TOLERANCE * abs(truth[n]) for n in ("P1", "P2")):
-        return False
-    for name in GAIN_NAMES[2:]:
-        low, high = GAIN_BOUNDS[name]
-        if min(gains[name] - low, high - gains[name]) <= 0.01 * (high - low):
-            continue
-        if errors.get(name) is None or abs(gains[name] - truth[name]) > SE_FACTOR * errors[name]:
-            return False
-    return True
+    return not unrecovered_gains(start["gains"], start["standard_errors"], truth, GAIN_BOUNDS,
+                                 P_TOLERANCE, SE_FACTOR)
 
 
 def run_start(case: TrialCase, strategy: str, seed: int, gains: Gains | None,

@@ -63,5 +63,6 @@ def main() -> None:
     for name in args.configs[1:]:
         print(f"{name} / {reference}: {times[name] / times[reference]:.2f}x")
 
+
 if __name__ == "__main__":
     main()

@@ -85,3 +85,26 @@ class Gains:
             raise InputError("gains", f"unknown names {', '.join(unknown)}",
                              ", ".join(GAIN_NAMES))
         return cls(**{n: values[n] for n in GAIN_NAMES})
+
+
+def unrecovered_gains(gains: dict[str, float], standard_errors: dict[str, float | None],
+                      truth: dict[str, float],
+                      bounds: dict[str, tuple[float, float]] = GAIN_BOUNDS,
+                      p_tolerance: float = 0.02, se_factor: float = 3.0) -> list[str]:
+    """The gains of an identification that miss the ``truth`` (empty: the truth recovered).
+
+    P1, P2 miss when more than ``p_tolerance`` (relative) off; a PD gain when more than
+    ``se_factor`` of its linearised standard errors off, or when it has none. A PD gain at, or
+    within 1 % of the range of, a bound never misses: its estimate is cut off there rather than
+    spread around the truth.
+    """
+    missed = [n for n in GAIN_NAMES[:2]
+              if abs(gains[n] - truth[n]) > p_tolerance * abs(truth[n])]
+    for name in GAIN_NAMES[2:]:
+        low, high = bounds[name]
+        if min(gains[name] - low, high - gains[name]) <= 0.01 * (high - low):
+            continue
+        error = standard_errors.get(name)
+        if error is None or abs(gains[name] - truth[name]) > se_factor * error:
+            missed.append(name)
+    return missed

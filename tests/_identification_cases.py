@@ -1,7 +1,7 @@
 """Synthetic identification cases shared by the slow identification tests."""
 
 from pinid import table1_participant
-from pinid.gains import GAIN_BOUNDS, GAIN_NAMES, Gains
+from pinid.gains import GAIN_NAMES, Gains, unrecovered_gains
 from pinid.model import GaitModel
 from pinid.synthetic import TRUE_GAINS, make_synthetic_trial
 
@@ -41,16 +41,5 @@ def assert_recovered(result) -> None:
           {n: f"{100 * e:+.1f} %" for n, e in errors.items()}, "SE",
           {n: None if e is None else f"{100 * e / abs(truth[n]):.1f} %"
            for n, e in best.gain_standard_errors.items()})
-    assert abs(errors["P1"]) < 0.02 and abs(errors["P2"]) < 0.02, errors
+    assert not unrecovered_gains(best.gains, best.gain_standard_errors, truth), errors
     assert best.r2 >= 0.99
-    # Not for a gain at (or within 1 % of the range of) a bound, whose estimate is cut off
-    # there rather than spread around the truth.
-    for name in GAIN_NAMES[2:]:
-        low, high = GAIN_BOUNDS[name]
-        margin = min(best.gains[name] - low, high - best.gains[name])
-        if margin <= 0.01 * (high - low):
-            continue
-        standard_error = best.gain_standard_errors[name]
-        assert standard_error is not None, name
-        assert abs(best.gains[name] - truth[name]) <= 3 * standard_error, (
-            name, best.gains[name], standard_error)

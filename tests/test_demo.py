@@ -11,7 +11,7 @@ import sys
 
 import pytest
 
-from pinid.gains import GAIN_BOUNDS, GAIN_NAMES
+from pinid.gains import unrecovered_gains
 
 
 @pytest.mark.slow
@@ -34,16 +34,10 @@ def test_demo_writes_every_output(tmp_path):
     assert informed["pd_fallback"] == ["hip", "knee"]
     best, truth = result["best"], result["truth"]["gains"]
     assert best is not None and best["status"] == "converged", result["starts"]
-    for name in ("P1", "P2"):
-        assert abs(best["gains"][name] - truth[name]) <= 0.02 * abs(truth[name]), (
-            name, best["gains"][name], truth[name])
-    # recovered: each PD gain within three of its standard errors of the truth, or on a bound
-    # (measured: both starts converged to RMS 0.45°, every PD gain within 0.8 standard errors)
-    for name in GAIN_NAMES[2:]:
-        low, high = GAIN_BOUNDS[name]
-        value, error = best["gains"][name], best["gain_standard_errors"][name]
-        if min(value - low, high - value) > 0.01 * (high - low):
-            assert error is not None and abs(value - truth[name]) <= 3 * error, (
-                name, value, error, truth[name])
+    # recovered: P1, P2 within 2 %, each PD gain within three of its standard errors of the
+    # truth or on a bound (measured: both starts converged to RMS 0.45°, every PD gain within
+    # 0.8 standard errors)
+    assert not unrecovered_gains(best["gains"], best["gain_standard_errors"], truth), (
+        best["gains"], best["gain_standard_errors"], truth)
     assert "truth" in out.stdout and "SLIP" in out.stdout
     assert (folder / "slip" / "slip_report" / "identified.json").exists()

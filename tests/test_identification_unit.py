@@ -224,3 +224,20 @@ def test_stage0_tracks_the_low_passed_or_the_raw_data(monkeypatch, raw):
     expected = trial.q if raw else low_passed
     np.testing.assert_allclose(seen["tracked"].q, expected, rtol=0, atol=1e-12)
     assert not np.allclose(trial.q, low_passed, atol=1e-6)  # the two targets differ
+
+
+def test_unrecovered_gains_tolerances_standard_errors_and_bounds():
+    from pinid.gains import unrecovered_gains
+
+    truth = {"P1": 0.7, "P2": 0.85, "Kp_hip": 1200.0, "Kd_hip": 150.0, "Kp_knee": 800.0,
+             "Kd_knee": 120.0}
+    errors = {"P1": 0.005, "P2": 0.003, "Kp_hip": 200.0, "Kd_hip": 20.0, "Kp_knee": 200.0,
+              "Kd_knee": 30.0}
+    assert unrecovered_gains(truth, errors, truth) == []
+    close = {**truth, "P1": 0.7 * 1.019, "Kp_hip": 1200 + 590.0, "Kd_knee": 120 + 89.0}
+    assert unrecovered_gains(close, errors, truth) == []
+    far = {**truth, "P2": 0.85 * 1.021, "Kp_hip": 1200 + 610.0}
+    assert unrecovered_gains(far, errors, truth) == ["P2", "Kp_hip"]
+    # on (or within 1 % of the range of) a bound: not judged; no standard error: missed
+    assert unrecovered_gains({**truth, "Kp_knee": 500.0, "Kd_hip": 109.0}, errors, truth) == []
+    assert unrecovered_gains(truth, {**errors, "Kd_hip": None}, truth) == ["Kd_hip"]
