@@ -8,8 +8,8 @@ loop with the default true gains, 0.5° noise, ``--seed``) is made once and cach
 ``$PINID_BENCH_CACHE`` (default ``/tmp/pinid-bench``). Strategies:
 
 - ``informed``: the data-driven estimate of :mod:`pinid.identification.informed`, then
-  ``N − 1`` copies perturbed around it (``pinid.identification.perturbed_gains``: log-normal,
-  5 % on P1, P2 and 25 % on the PD gains, within the bounds);
+  ``N − 1`` copies perturbed around it (``pinid.identification.perturbed_gains``: P1, P2 kept,
+  log-normal 25 % on the PD gains, within the bounds);
 - ``random``: uniform within the gain bounds (the paper's protocol; seeds 1, 2, …);
 - ``truth``: the trial's true gains (a start in the truth's basin by construction);
 - ``wrong``: the slow tests' three starts 30–50 % off the truth.
@@ -17,12 +17,13 @@ loop with the default true gains, 0.5° noise, ``--seed``) is made once and cach
 Every start is one :func:`pinid.identification.solve_start` (the three-stage default), whose
 stages the bench records through a wrapping backend. Printed per trial: the truth's own RMS
 against the noisy data, each start's RMS, status, gains' errors, iterations per stage and wall
-time. Then per strategy: the fraction of starts within 5 % of the trial's best RMS (over every
-strategy), the fraction of trials whose best start of that strategy recovers the truth (P1, P2
-within 2 %, each PD gain within 3 standard errors or on a bound), mean iterations per stage and
-mean time per start. ``--output`` stores every start as JSON. ``--no-phase-knots`` synthesizes
-and identifies without the torque knots at the phase changes (``torque_knots_at_phase_changes``,
-on by default), as pinid did before.
+time. Then per strategy: the fraction of starts in the truth's basin (RMS within 5 % of the truth's
+own RMS against the noisy data, or below it), the fraction within 5 % of the trial's best RMS (over
+every strategy), the fraction of trials whose best start of that strategy recovers the truth (P1,
+P2 within 2 %, each PD gain within 3 of the standard errors expected at the truth for the trial's
+noise, or on a bound), mean iterations per stage and mean time per start. ``--output`` stores every
+start as JSON. ``--no-phase-knots`` synthesizes and identifies without the torque knots at the
+phase changes (``torque_knots_at_phase_changes``, on by default), as pinid did before.
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ from pinid.benchmark import cache_dir  # noqa: E402
 from pinid.gains import GAIN_BOUNDS, GAIN_NAMES, Gains, unrecovered_gains  # noqa: E402
 from pinid.identification import (  # noqa: E402
     Formulation,
+    expected_standard_errors,
     fit_metrics,
     perturbed_gains,
     solve_start,
@@ -90,6 +92,7 @@ class TrialCase:
     truth_rms_deg: float
     informed: object
     informed_time_s: float
+    expected_errors: dict[str, float | None]
     starts: list[dict] = field(default_factory=list)
 
 
@@ -114,8 +117,9 @@ def make_case(spec: str, duration_s: float, seed: int, phase_knots: bool = False
     _, truth_rms, _ = fit_metrics(np.asarray(trial.truth["q"])[:, rows], trial.q[:, rows])
     start = time.perf_counter()
     informed = informed_gains(trial, model, swing_path)
-    return TrialCase(spec, trial, model, swing_path, truth_rms, informed,
-                     time.perf_counter() - start)
+    informed_time_s = time.perf_counter() - start
+    return TrialCase(spec, trial, model, swing_path, truth_rms, informed, informed_time_s,
+                     expected_standard_errors(trial, model))
 
 
 def start_gains(case: TrialCase, strategy: str, count: int, seed: int) -> list[Gains | None]:
@@ -130,12 +134,14 @@ def start_gains(case: TrialCase, strategy: str, count: int, seed: int) -> list[G
     return perturbed_gains(case.informed.gains, count, seed, GAIN_BOUNDS)
 
 
-def recovered(start: dict, truth: dict) -> bool:
-    """P1, P2 within 2 %; each PD gain within 3 standard errors of the truth or on a bound."""
+def recovered(start: dict, case: TrialCase) -> bool:
+    """P1, P2 within 2 %; each PD gain within 3 standard errors of the truth or on a bound: the
+    errors expected at the truth for the trial's noise, not the start's own (which scale with
+    its RMS and passed a poor minimum at RMS 1.16° on the 1.6-m/s trial)."""
     if not start["gains"] or start["status"] != "converged":
         return False
-    return not unrecovered_gains(start["gains"], start["standard_errors"], truth, GAIN_BOUNDS,
-                                 P_TOLERANCE, SE_FACTOR)
+    return not unrecovered_gains(start["gains"], case.expected_errors,
+                                 case.trial.truth["gains"], GAIN_BOUNDS, P_TOLERANCE, SE_FACTOR)
 
 
 def run_start(case: TrialCase, strategy: str, seed: int, gains: Gains | None,
@@ -162,6 +168,8 @@ def print_case(case: TrialCase) -> None:
     print(f"\n== trial {case.label}, {case.trial.duration_s:g} s, truth RMS "
           f"{case.truth_rms_deg:.3f}°; informed estimate ({case.informed_time_s:.1f} s, "
           f"{fp.steps} steps) errors % {_errors(case.informed.gains.to_dict(), truth)}")
+    print("standard errors expected at the truth, % " + " ".join(
+        f"{100 * case.expected_errors[n] / abs(truth[n]):6.1f}" for n in GAIN_NAMES))
     print(f"{'strategy':9s} {'seed':>4s} {'status':>15s} {'RMS °':>6s} {'iter/stage':>16s} "
           f"{'time s':>7s}  errors % ({' '.join(GAIN_NAMES)})")
     for s in case.starts:
@@ -171,24 +179,28 @@ def print_case(case: TrialCase) -> None:
 
 
 def print_summary(cases: list[TrialCase], strategies: list[str]) -> None:
-    print(f"\n{'strategy':9s} {'starts':>6s} {'in best basin':>13s} {'trials recovered':>16s} "
+    print(f"\n{'strategy':9s} {'starts':>6s} {'truth basin':>11s} {'near best':>9s} "
+          f"{'trials recovered':>16s} "
           f"{'iterations per stage (mean)':>28s} {'time/start s':>12s}")
     for strategy in strategies:
         chosen = [(c, s) for c in cases for s in c.starts if s["strategy"] == strategy]
         if not chosen:
             continue
-        in_basin = [s["rms_deg"] <= (1 + BEST_TOLERANCE) * min(
+        in_truth_basin = [s["rms_deg"] <= (1 + BEST_TOLERANCE) * c.truth_rms_deg
+                          for c, s in chosen]
+        near_best = [s["rms_deg"] <= (1 + BEST_TOLERANCE) * min(
             x["rms_deg"] for x in c.starts if np.isfinite(x["rms_deg"])) for c, s in chosen]
         hits = 0
         for case in cases:
             own = [s for s in case.starts if s["strategy"] == strategy
                    and s["status"] == "converged"]
-            if own and recovered(min(own, key=lambda s: s["rms_deg"]), case.trial.truth["gains"]):
+            if own and recovered(min(own, key=lambda s: s["rms_deg"]), case):
                 hits += 1
         depth = max(len(s["stages"]) for _, s in chosen)
         stages = [np.mean([s["stages"][i]["iterations"] for _, s in chosen
                            if len(s["stages"]) > i]) for i in range(depth)]
-        print(f"{strategy:9s} {len(chosen):6d} {np.mean(in_basin):13.0%} "
+        print(f"{strategy:9s} {len(chosen):6d} {np.mean(in_truth_basin):11.0%} "
+              f"{np.mean(near_best):9.0%} "
               f"{f'{hits}/{len(cases)}':>16s} {' / '.join(f'{x:.0f}' for x in stages):>28s} "
               f"{np.mean([s['wall_time_s'] for _, s in chosen]):12.0f}")
 

@@ -2,6 +2,7 @@
 
 from pinid import table1_participant
 from pinid.gains import GAIN_NAMES, Gains, unrecovered_gains
+from pinid.identification import expected_standard_errors
 from pinid.model import GaitModel
 from pinid.synthetic import TRUE_GAINS, make_synthetic_trial
 
@@ -28,18 +29,21 @@ def relative_errors(gains) -> dict[str, float]:
     return {n: (gains[n] - truth[n]) / truth[n] for n in GAIN_NAMES}
 
 
-def assert_recovered(result) -> None:
+def assert_recovered(result, trial, model) -> None:
     """What a recovered trial means at 0.5° noise: the best start's P1, P2 within 2 %, R² ≥ 0.99,
-    and every PD gain not on a bound within three of its own standard errors of the truth (those
-    errors are 10–30 % of the PD gains on a 10-s trial, so a fixed percentage would either fail
-    the noise or pass a poor minimum)."""
+    and every PD gain not on a bound within three standard errors of the truth — the errors
+    expected at the truth for the trial's noise (:func:`~pinid.identification.
+    expected_standard_errors`), 10–50 % of the PD gains on a 10-s trial, so a fixed percentage
+    would either fail the noise or pass a poor minimum. Not the start's own errors: those scale
+    with its RMS and its local curvature, and on the 1.6-m/s trial they passed a poor minimum
+    (RMS 1.16°, Kd_knee 13 expected errors off) and failed a good one (RMS 0.45°)."""
     best = result.best
     assert best is not None, [s.message for s in result.starts]
     errors = relative_errors(best.gains)
     truth = TRUE_GAINS.to_dict()
+    expected = expected_standard_errors(trial, model)
     print(f"RMS {best.rms_deg:.3f}°, {best.iterations} it",
-          {n: f"{100 * e:+.1f} %" for n, e in errors.items()}, "SE",
-          {n: None if e is None else f"{100 * e / abs(truth[n]):.1f} %"
-           for n, e in best.gain_standard_errors.items()})
-    assert not unrecovered_gains(best.gains, best.gain_standard_errors, truth), errors
+          {n: f"{100 * e:+.1f} %" for n, e in errors.items()}, "expected SE",
+          {n: f"{100 * e / abs(truth[n]):.1f} %" for n, e in expected.items()})
+    assert not unrecovered_gains(best.gains, expected, truth), errors
     assert best.r2 >= 0.99

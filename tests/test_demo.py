@@ -12,6 +12,9 @@ import sys
 import pytest
 
 from pinid.gains import unrecovered_gains
+from pinid.identification import expected_standard_errors
+from pinid.model import GaitModel
+from pinid.trial import load_trial
 
 
 @pytest.mark.slow
@@ -34,10 +37,11 @@ def test_demo_writes_every_output(tmp_path):
     assert informed["pd_fallback"] == ["hip", "knee"]
     best, truth = result["best"], result["truth"]["gains"]
     assert best is not None and best["status"] == "converged", result["starts"]
-    # recovered: P1, P2 within 2 %, each PD gain within three of its standard errors of the
-    # truth or on a bound (measured: both starts converged to RMS 0.45°, every PD gain within
-    # 0.8 standard errors)
-    assert not unrecovered_gains(best["gains"], best["gain_standard_errors"], truth), (
-        best["gains"], best["gain_standard_errors"], truth)
+    # recovered: P1, P2 within 2 %, each PD gain within three standard errors of the truth
+    # (those expected at the truth for the trial's 0.5° noise) or on a bound (measured: both
+    # starts converged to RMS 0.45°, every PD gain within 0.8 of its own standard errors)
+    trial = load_trial(folder / "trial.json")
+    expected = expected_standard_errors(trial, GaitModel.from_urdf(folder / "S1.urdf"))
+    assert not unrecovered_gains(best["gains"], expected, truth), (best["gains"], expected, truth)
     assert "truth" in out.stdout and "SLIP" in out.stdout
     assert (folder / "slip" / "slip_report" / "identified.json").exists()

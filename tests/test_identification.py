@@ -56,7 +56,7 @@ def test_default_starts_recover_the_gains_as_far_as_the_noise_allows(synthetic):
     assert result.starts_from == "informed" and len(result.starts) == 2
     converged = [s for s in result.starts if s.converged]
     assert result.best.rms_deg == min(s.rms_deg for s in converged)
-    assert_recovered(result)
+    assert_recovered(result, trial, model)
     assert result.best.rms_deg < 1.5 * 0.5
     assert result.to_dict()["truth"]["gains"] == TRUE_GAINS.to_dict()
 

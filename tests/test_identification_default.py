@@ -71,4 +71,4 @@ def test_default_formulation_recovers_gains_from_a_wrong_start(synthesized, refe
     _, trial = synthesized
     model = GaitModel.from_urdf(reference_urdf)
     result = identify(trial, starts=1, seed=1, model=model, initial_gains=WRONG[:1])
-    assert_recovered(result)
+    assert_recovered(result, trial, model)

@@ -35,5 +35,5 @@ def test_default_starts_recover_the_gains_at_slow_and_fast_walking(height_m, mas
         print(start.seed, start.status, start.iterations, f"{start.wall_time_s:.0f} s",
               f"RMS {start.rms_deg:.3f}°")
     assert result.starts_from == "informed"
-    assert_recovered(result)
+    assert_recovered(result, trial, model)
     assert result.best.rms_deg < 1.5 * 0.5

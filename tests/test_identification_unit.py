@@ -187,12 +187,12 @@ def test_start_gains_informed_random_and_truth(monkeypatch):
     chosen, summary = start_gains(trial, None, None, 4, 7, "informed", Formulation())
     assert chosen[0] == estimate and summary == {"gains": estimate.to_dict()}
     again, _ = start_gains(trial, None, None, 4, 7, "informed", Formulation())
-    assert again == chosen and len({g.P1 for g in chosen}) == 4
+    assert again == chosen and len({g.Kp_knee for g in chosen}) == 4
     bounds = Formulation().gain_bounds
     for gains in chosen:
         for name, (low, high) in bounds.items():
             assert low <= getattr(gains, name) <= high
-        assert abs(gains.P1 / estimate.P1 - 1) < 0.25  # 5 % spread: 5 sigma
+        assert (gains.P1, gains.P2) == (estimate.P1, estimate.P2)  # copies vary the PD gains
     assert start_gains(trial, None, None, 3, 1, "random", Formulation()) == (None, None)
     truth, _ = start_gains(trial, None, None, 2, 1, "truth", Formulation())
     assert truth[0] == Gains()

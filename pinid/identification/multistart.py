@@ -75,11 +75,14 @@ def _worker(args):
 
 STARTS_FROM = ("informed", "random", "truth")
 """Where :func:`identify` takes its start gains from when none are given."""
-START_SPREAD: dict[str, float] = {"P1": 0.05, "P2": 0.05, "Kp_hip": 0.25, "Kd_hip": 0.25,
+START_SPREAD: dict[str, float] = {"P1": 0.0, "P2": 0.0, "Kp_hip": 0.25, "Kd_hip": 0.25,
                                   "Kp_knee": 0.25, "Kd_knee": 0.25}
-"""Relative log-normal spread of the starts perturbed around the informed estimate or the truth.
-The estimate of P1 was 13–29 % off the truth on 10-s synthetic trials at 0.8–1.6 m/s (P2 6–9 %),
-and the NLP corrected it each time; the PD gains' estimate is much less sure."""
+"""Relative log-normal spread of the starts perturbed around the informed estimate or the truth:
+the copies keep P1, P2 at the centre and vary the PD gains, which the data estimate least.
+Measured on 10-s synthetic trials at 0.8, 1.2 and 1.6 m/s (``bench/basins.py``): the P1
+estimate was 13–29 % off the truth (P2 6–9 %) and the NLP corrected it each time, while copies
+that also moved P1, P2 by 5 % left the truth's basin on two of three trials (RMS 0.99° and
+1.16° against the truth's 0.51°); with P1, P2 kept, the same PD draws stayed in it."""
 
 
 def perturbed_gains(centre: Gains, count: int, seed: int,
