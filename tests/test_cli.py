@@ -46,3 +46,27 @@ def test_unknown_backend_is_one_line_listing_the_known_ones(tmp_path, command):
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and "snopt" in lines[0] and "ipopt, sqp-osqp" in lines[0], out.stderr
     assert not list(tmp_path.iterdir())
+
+
+def test_demo_exits_nonzero_and_says_so_when_the_truth_is_not_recovered(monkeypatch, capsys,
+                                                                         tmp_path):
+    """``pinid demo`` judges its own identification (a failed demo must not exit 0)."""
+    from types import SimpleNamespace
+
+    import pinid.cli.demo as demo
+    import pinid.identification as identification
+    from pinid.synthetic import TRUE_GAINS
+
+    expected = {n: 0.1 * abs(v) for n, v in TRUE_GAINS.to_dict().items()}
+    monkeypatch.setattr(identification, "expected_standard_errors", lambda *a, **k: expected)
+    near = SimpleNamespace(best=SimpleNamespace(gains=TRUE_GAINS.to_dict()))
+    off = SimpleNamespace(best=SimpleNamespace(gains={**TRUE_GAINS.to_dict(), "P2": 0.95}))
+    trial = SimpleNamespace(truth={"noise_deg": 0.5})
+    assert demo._recovery(near, trial, None) == []
+    assert demo._recovery(off, trial, None) == ["P2"]
+    assert demo._recovery(SimpleNamespace(best=None), trial, None) is None
+    printed = capsys.readouterr().out
+    assert "truth recovered" in printed and printed.count("truth NOT recovered") == 2
+    for recovered, code in ((True, 0), (False, 1)):
+        monkeypatch.setattr(demo, "run_demo", lambda out_dir, r=recovered: {"recovered": r})
+        assert demo.run(SimpleNamespace(out_dir=str(tmp_path / "demo"))) == code

@@ -43,5 +43,5 @@ def test_demo_writes_every_output(tmp_path):
     trial = load_trial(folder / "trial.json")
     expected = expected_standard_errors(trial, GaitModel.from_urdf(folder / "S1.urdf"))
     assert not unrecovered_gains(best["gains"], expected, truth), (best["gains"], expected, truth)
-    assert "truth" in out.stdout and "SLIP" in out.stdout
+    assert "truth recovered" in out.stdout and "SLIP" in out.stdout
     assert (folder / "slip" / "slip_report" / "identified.json").exists()

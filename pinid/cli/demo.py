@@ -72,6 +72,7 @@ def run_demo(out_dir: Path) -> dict:
     result_path = result.save(out_dir / "result.json")
     print(format_identification(result))
     print(f"   result: {result_path}")
+    missed = _recovery(result, made.trial, model)
 
     print("\n4. Replay")
     # the identified motion with the measured one as a ghost; the trial alone if no start
@@ -85,14 +86,37 @@ def run_demo(out_dir: Path) -> dict:
         print(f"   {key}: {value}")
     print(f"\nDemo finished in {time.perf_counter() - start:.0f} s; files in {out_dir}")
     return {"urdf": str(urdf_path), "trial": str(trial_path), "result": str(result_path),
-            "replay": str(html), "converged": result.best is not None}
+            "replay": str(html), "converged": result.best is not None,
+            "recovered": missed is not None and not missed}
+
+
+def _recovery(result, trial, model) -> list[str] | None:
+    """Print whether the best start recovered the true gains and return the gains it missed
+    (None: no start converged). Recovered: P1, P2 within 2 %, each PD gain within three of the
+    standard errors expected at the truth for the trial's noise, or on a bound."""
+    from ..gains import unrecovered_gains
+    from ..identification import expected_standard_errors
+    from ..synthetic import TRUE_GAINS
+
+    if result.best is None:
+        print("   truth NOT recovered: no start converged")
+        return None
+    expected = expected_standard_errors(trial, model)
+    missed = unrecovered_gains(result.best.gains, expected, TRUE_GAINS.to_dict())
+    if missed:
+        print(f"   truth NOT recovered: {', '.join(missed)} off the truth (P1, P2 by more than "
+              "2 %, a PD gain by more than 3 expected standard errors)")
+    else:
+        print("   truth recovered: P1, P2 within 2 %, each PD gain within 3 standard errors "
+              f"(expected at the truth for {trial.truth['noise_deg']:g}° noise) or on a bound")
+    return missed
 
 
 def run(args: argparse.Namespace) -> int:
     from ..io.paths import check_output_folder
 
-    run_demo(check_output_folder(args.out_dir, "--out-dir"))
-    return 0
+    outcome = run_demo(check_output_folder(args.out_dir, "--out-dir"))
+    return 0 if outcome["recovered"] else 1
 
 
 def add_parser(subcommands) -> argparse.ArgumentParser:
