@@ -96,7 +96,9 @@ def unrecovered_gains(gains: dict[str, float], standard_errors: dict[str, float 
     P1, P2 miss when more than ``p_tolerance`` (relative) off; a PD gain when more than
     ``se_factor`` of its linearised standard errors off, or when it has none. A PD gain at, or
     within 1 % of the range of, a bound never misses: its estimate is cut off there rather than
-    spread around the truth.
+    spread around the truth. On a synthetic trial pass the errors expected at the truth for its
+    noise (:func:`pinid.identification.expected_standard_errors`): a start's own errors scale
+    with its RMS, so they are too wide at a poor minimum and too narrow at an overfitting one.
     """
     missed = [n for n in GAIN_NAMES[:2]
               if abs(gains[n] - truth[n]) > p_tolerance * abs(truth[n])]

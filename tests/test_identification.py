@@ -5,14 +5,17 @@ every phase change, contact-phase rows, a fixed-gain stage).
 
 Two starts, as ``pinid identify`` makes them: the informed estimate (least-squares P1, P2; the
 PD gains at the bounds' geometric centre, since 0.5° noise leaves the swing PD fit without
-information) and a copy perturbed around it. Measured (``pinid synth --participant F1`` then
-``pinid identify --starts 2``, one process each): the informed start converged after 800
-iterations, 380 s, RMS 0.441° (the truth's own 0.510°), P1 −0.25 %, P2 −0.13 %, Kp/Kd hip
-+20.7 %/−2.8 %, Kp/Kd knee −26.4 %/−16.7 % (on its bound), every PD gain within 2.1 standard
-errors; the perturbed copy converged in a poorer minimum (RMS 0.986°). Without the knots at the
-phase changes neither start reached the truth's basin (RMS 0.60–0.68°, Kp_knee +261 %).
-Asserted: the trial recovered (P1, P2 within 2 %, each PD gain within three standard errors or
-on a bound), RMS under 1.5 × the noise, the lowest-RMS converged start kept.
+information) and a copy with the same P1, P2 and the PD gains moved by 25 %. Measured
+(``python bench/basins.py --trials 1.72:64.5:1.2 --duration 10 --starts 2 --strategies
+informed``, 2 cores shared): the informed start converged after 800 iterations, 380–556 s, RMS
+0.441° (the truth's own 0.510°), P1 −0.25 %, P2 −0.13 %, Kp/Kd hip +20.7 %/−2.8 %, Kp/Kd knee
+−26.4 %/−16.7 % (on its bound), every PD gain within 1.2 of the standard errors expected at the
+truth; the copy reached the same minimum (every gain within 0.3 %) but ended at IPOPT's
+3,000-iteration limit (1480 s). Copies that also moved P1, P2 by 5 % ended in a poorer minimum
+(RMS 0.986°); without the knots at the phase changes neither start reached the truth's basin
+(RMS 0.60–0.68°, Kp_knee +261 %). Asserted: the trial recovered (P1, P2 within 2 %, each PD gain
+within three expected standard errors or on a bound), RMS under 1.5 × the noise, the
+lowest-RMS converged start kept.
 """
 
 import pytest
