@@ -7,8 +7,10 @@ run from the same periodic gait.
         [--configs default no-phase-knots mx]
 
 Printed per configuration: the closed loop's wall time (solver build included), IPOPT
-iterations, time per iteration and status, then each one's time over the default's. The
-periodic gait is solved once and shared, so only the closed loop is compared.
+iterations, time per iteration and status, its split into building the solver (expanding the
+graph, generating the derivatives), evaluating the functions, IPOPT's own work (mostly the
+linear solver) and pinid's (posing the problem, detecting events, adding noise), then each one's time over the default's. The periodic gait is solved once and
+shared, so only the closed loop is compared.
 """
 
 from __future__ import annotations
@@ -20,10 +22,14 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from backends import get_backend  # noqa: E402
+from backends.base import Backend  # noqa: E402
 from pinid import Participant  # noqa: E402
 from pinid.model import GaitModel  # noqa: E402
 from pinid.periodic import periodic_gait  # noqa: E402
 from pinid.synthetic import closed_loop_backend, make_synthetic_trial  # noqa: E402
+
+SOLVE_OPTIONS = closed_loop_backend("ipopt").ipopt_options
 
 CONFIGS = {
     "default": ("SX graph, knots at the phase changes (default)", None, True),
@@ -31,6 +37,25 @@ CONFIGS = {
     "mx": ("MX graph, knots at the phase changes", False, True),
 }
 """name: (label, ``closed_loop_backend``'s expand, ``torque_knots_at_phase_changes``)."""
+
+
+class TimedBackend(Backend):
+    """``closed_loop_backend``'s IPOPT with CasADi's timers on, summing each solve's split."""
+
+    def __init__(self, expand: bool | None):
+        self.inner = get_backend("ipopt", expand=expand, ipopt_options=SOLVE_OPTIONS,
+                                 casadi_options={"record_time": True})
+        self.name = self.inner.name
+        self.split = {"build": 0.0, "evaluations": 0.0, "ipopt": 0.0}
+
+    def solve(self, nlp, x0=None, lam_g0=None, lam_x0=None):
+        result = self.inner.solve(nlp, x0, lam_g0, lam_x0)
+        solve_s = float(result.stats.get("t_wall_total", result.wall_time_s))
+        evaluations = sum(v for k, v in result.stats.items() if k.startswith("t_wall_nlp_"))
+        self.split["build"] += result.wall_time_s - solve_s
+        self.split["evaluations"] += evaluations
+        self.split["ipopt"] += solve_s - evaluations
+        return result
 
 
 def main() -> None:
@@ -50,7 +75,7 @@ def main() -> None:
     times = {}
     for name in args.configs:
         label, expand, phase_knots = CONFIGS[name]
-        backend = closed_loop_backend("ipopt", expand=expand)
+        backend = TimedBackend(expand)
         start = time.perf_counter()
         made = make_synthetic_trial(model, participant, args.speed, args.duration,
                                     periodic=gait, backend=backend,
@@ -58,7 +83,10 @@ def main() -> None:
         times[name] = time.perf_counter() - start
         print(f"{label}: closed loop {times[name]:.1f} s, {made.iterations} iterations, "
               f"{1e3 * times[name] / max(made.iterations, 1):.0f} ms per iteration "
-              f"({made.solve_status})", flush=True)
+              f"({made.solve_status}); build {backend.split['build']:.1f} s, evaluations "
+              f"{backend.split['evaluations']:.1f} s, IPOPT (linear solver) "
+              f"{backend.split['ipopt']:.1f} s, pinid's own work (problem, events, noise) "
+              f"{times[name] - sum(backend.split.values()):.1f} s", flush=True)
     reference = args.configs[0]
     for name in args.configs[1:]:
         print(f"{name} / {reference}: {times[name] / times[reference]:.2f}x")
