@@ -6,11 +6,11 @@ run from the same periodic gait.
     python bench/synth.py [--duration 4] [--height 1.80 --mass 75 --speed 1.2]
         [--configs default no-phase-knots mx]
 
-Printed per configuration: the closed loop's wall time (solver build included), IPOPT
-iterations, time per iteration and status, its split into building the solver (expanding the
-graph, generating the derivatives), evaluating the functions, IPOPT's own work (mostly the
-linear solver) and pinid's (posing the problem, detecting events, adding noise), then each one's time over the default's. The periodic gait is solved once and
-shared, so only the closed loop is compared.
+Printed per configuration: the closed loop's wall time (solver build included), IPOPT iterations,
+time per iteration and status, its split into building the solver (expanding the graph, generating
+the derivatives), evaluating the functions, IPOPT's own work (mostly the linear solver) and pinid's
+(posing the problem, detecting events, adding noise), then each one's time over the default's. The
+periodic gait is solved once and shared, so only the closed loop is compared.
 """
 
 from __future__ import annotations
