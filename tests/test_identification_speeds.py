@@ -2,14 +2,17 @@
 .ci/run). 10-s synthetic trials, 0.5° noise, seed 1, the default true gains: a 1.62 m, 54 kg
 walker at 0.8 m/s and a 1.70 m, 62 kg walker at 1.6 m/s (the 1.2-m/s case is F1 in
 ``test_identification.py``). Two starts as ``pinid identify`` makes them; asserted: the trial
-recovered (P1, P2 within 2 %, each PD gain within three standard errors or on a bound).
+recovered (P1, P2 within 2 %, each PD gain within three of the standard errors expected at the
+truth, or on a bound).
 
 Measured with ``python bench/basins.py --trials 1.62:54:0.8 1.70:62:1.6 --duration 10
---starts 2 --strategies informed`` (2-core machine shared with other jobs): the informed start
-at 0.8 m/s converged after 812 iterations, 519 s, RMS 0.446°, P1 +1.6 %, P2 −0.3 %, every PD
-gain within 1.6 standard errors or on a bound; at 1.6 m/s after 2241 iterations, 1535 s, RMS
-0.501°, P1 +0.3 %, P2 +0.05 %, within 2.0 standard errors or on a bound. Each case takes 10–50
-minutes, which CI's time budget cannot hold beside the 1.2-m/s case.
+--starts 2 --strategies informed`` (2-core machine shared with other jobs): at 0.8 m/s both
+starts converged to the same minimum (812 and 1791 iterations, 511 s and 965 s), RMS 0.446°
+(the truth's own 0.510°), P1 +1.6 %, P2 −0.3 %, every PD gain within 1.5 expected standard
+errors or on a bound; at 1.6 m/s the informed start after 2241 iterations, 1535 s, RMS 0.501°,
+its copy after 936 iterations, 640 s, RMS 0.453° (kept: P1 +0.3 %, P2 0.0 %, PD gains within
+2.4 expected standard errors). This file passed in 1636 s and 1790 s (``pytest -m long -n 2``),
+which CI's time budget cannot hold beside the 1.2-m/s case.
 """
 
 import pytest
