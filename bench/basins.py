@@ -62,8 +62,6 @@ WRONG_FACTORS = ((1.5, 0.5, 1.5, 0.7, 0.7, 1.4), (0.5, 1.5, 0.7, 1.4, 1.5, 0.7),
                  (1.4, 1.4, 0.6, 0.6, 1.3, 1.3))
 """The slow tests' wrong starts (tests/_identification_cases.py): factors on the truth."""
 BEST_TOLERANCE = 0.05
-P_TOLERANCE = 0.02
-SE_FACTOR = 3.0
 
 
 class RecordingBackend(Backend):
@@ -140,8 +138,7 @@ def recovered(start: dict, case: TrialCase) -> bool:
     its RMS and passed a poor minimum at RMS 1.16° on the 1.6-m/s trial)."""
     if not start["gains"] or start["status"] != "converged":
         return False
-    return not unrecovered_gains(start["gains"], case.expected_errors,
-                                 case.trial.truth["gains"], GAIN_BOUNDS, P_TOLERANCE, SE_FACTOR)
+    return not unrecovered_gains(start["gains"], case.expected_errors, case.trial.truth["gains"])
 
 
 def run_start(case: TrialCase, strategy: str, seed: int, gains: Gains | None,

@@ -22,14 +22,11 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from backends import get_backend  # noqa: E402
 from backends.base import Backend  # noqa: E402
 from pinid import Participant  # noqa: E402
 from pinid.model import GaitModel  # noqa: E402
 from pinid.periodic import periodic_gait  # noqa: E402
 from pinid.synthetic import closed_loop_backend, make_synthetic_trial  # noqa: E402
-
-SOLVE_OPTIONS = closed_loop_backend("ipopt").ipopt_options
 
 CONFIGS = {
     "default": ("SX graph, knots at the phase changes (default)", None, True),
@@ -43,8 +40,8 @@ class TimedBackend(Backend):
     """``closed_loop_backend``'s IPOPT with CasADi's timers on, summing each solve's split."""
 
     def __init__(self, expand: bool | None):
-        self.inner = get_backend("ipopt", expand=expand, ipopt_options=SOLVE_OPTIONS,
-                                 casadi_options={"record_time": True})
+        self.inner = closed_loop_backend("ipopt", expand=expand)
+        self.inner.casadi_options["record_time"] = True
         self.name = self.inner.name
         self.split = {"build": 0.0, "evaluations": 0.0, "ipopt": 0.0}
 

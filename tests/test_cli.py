@@ -61,7 +61,7 @@ def test_demo_exits_nonzero_and_says_so_when_the_truth_is_not_recovered(monkeypa
     monkeypatch.setattr(identification, "expected_standard_errors", lambda *a, **k: expected)
     near = SimpleNamespace(best=SimpleNamespace(gains=TRUE_GAINS.to_dict()))
     off = SimpleNamespace(best=SimpleNamespace(gains={**TRUE_GAINS.to_dict(), "P2": 0.95}))
-    trial = SimpleNamespace(truth={"noise_deg": 0.5})
+    trial = SimpleNamespace(truth={"noise_deg": 0.5, "gains": TRUE_GAINS.to_dict()})
     assert demo._recovery(near, trial, None) == []
     assert demo._recovery(off, trial, None) == ["P2"]
     assert demo._recovery(SimpleNamespace(best=None), trial, None) is None

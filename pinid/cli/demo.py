@@ -96,13 +96,12 @@ def _recovery(result, trial, model) -> list[str] | None:
     standard errors expected at the truth for the trial's noise, or on a bound."""
     from ..gains import unrecovered_gains
     from ..identification import expected_standard_errors
-    from ..synthetic import TRUE_GAINS
 
     if result.best is None:
         print("   truth NOT recovered: no start converged")
         return None
     expected = expected_standard_errors(trial, model)
-    missed = unrecovered_gains(result.best.gains, expected, TRUE_GAINS.to_dict())
+    missed = unrecovered_gains(result.best.gains, expected, trial.truth["gains"])
     if missed:
         print(f"   truth NOT recovered: {', '.join(missed)} off the truth (P1, P2 by more than "
               "2 %, a PD gain by more than 3 expected standard errors)")

@@ -91,7 +91,7 @@ def perturbed_gains(centre: Gains, count: int, seed: int,
     ``bounds`` (reproducible for a seed)."""
     rng = np.random.default_rng(seed)
     chosen = [centre]
-    for _ in range(count - 1):
+    for _ in range(count - 1):  # a draw for every gain: a spread of 0 keeps the others' draws
         chosen.append(Gains(**{n: float(np.clip(getattr(centre, n) * np.exp(
             START_SPREAD[n] * rng.standard_normal()), *bounds[n])) for n in GAIN_NAMES}))
     return chosen
