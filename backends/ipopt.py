@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 import time
 import weakref
 from typing import Any
@@ -10,6 +11,7 @@ import casadi as ca
 import numpy as np
 
 from .base import Backend
+from .cache import shared_solvers, structure_key
 from .nlp import NLP
 from .result import Result, Status, bound_violation
 
@@ -38,6 +40,9 @@ class IpoptBackend(Backend):
     ``warm_start_init_point``; default: whenever multipliers are passed), and
     ``ipopt_options`` / any other keyword, passed to IPOPT verbatim.  ``casadi_options``
     are passed to ``nlpsol`` itself.
+
+    A built solver is reused for every NLP of the same structure with the same options
+    (:data:`backends.cache.shared_solvers`), so the starts of a multi-start build it once.
     """
 
     name = "ipopt"
@@ -100,8 +105,20 @@ class IpoptBackend(Backend):
     # ------------------------------------------------------------------ build
     def _solver(self, nlp: NLP, warm: bool) -> ca.Function:
         per_nlp = self._cache.setdefault(nlp, {})
-        if warm in per_nlp:
-            return per_nlp[warm]
+        if warm not in per_nlp:
+            structure = structure_key(nlp)
+            if structure is None:
+                per_nlp[warm] = self._build(nlp, warm)
+            else:
+                # A CasADi solver is not safe to call from two threads at once: one per thread.
+                options = repr((sorted(self.ipopt_options.items()), self.expand,
+                                sorted(self.casadi_options.items(), key=lambda item: item[0])))
+                per_nlp[warm] = shared_solvers.get(
+                    ("ipopt", structure, options, warm, threading.get_ident()),
+                    lambda: self._build(nlp, warm))
+        return per_nlp[warm]
+
+    def _build(self, nlp: NLP, warm: bool) -> ca.Function:
         ipopt = dict(self.ipopt_options)
         if warm:
             ipopt.setdefault("warm_start_init_point", "yes")
@@ -117,9 +134,7 @@ class IpoptBackend(Backend):
             except RuntimeError:  # e.g. an external or callback node: keep the MX graph
                 if self.expand:
                     raise
-        solver = ca.nlpsol(f"{nlp.name}_ipopt", "ipopt", problem, opts)
-        per_nlp[warm] = solver
-        return solver
+        return ca.nlpsol(f"{nlp.name}_ipopt", "ipopt", problem, opts)
 
     # ------------------------------------------------------------------ solve
     def solve(self, nlp, x0=None, lam_g0=None, lam_x0=None) -> Result:

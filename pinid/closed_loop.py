@@ -262,7 +262,10 @@ def build_closed_loop_problem(
         interpolate = ca.DM(csc_matrix(basis))
         tau_open = ca.mtimes(blocks["tau_knots"], interpolate) * ca.DM(active.astype(float))
         blocks["tau_open"] = tau_open
-    gain_vector = blocks["gains"] if free else ca.DM(gains.to_array())
+    # Fixed gains are a parameter, not constants: the NLPs of starts that differ only in
+    # their gains then have one structure and share one built solver (backends.cache).
+    gain_parameter = None if free else ca.MX.sym("gains", NU)
+    gain_vector = blocks["gains"] if free else gain_parameter
     pd, reference_rows = _swing_pd_torques(schedule, controller, q, v, gain_vector, h)
     tau = tau_open + pd
     belt = ca.DM(np.asarray(belt_speed_mps, float)).T
@@ -276,9 +279,19 @@ def build_closed_loop_problem(
         rows, lower, upper = _contact_rows(model, schedule, q, v, belt, contact_margin_bw,
                                            contact_threshold_bw)
         g, lbg, ubg = g + rows, lbg + lower, ubg + upper
+    parameters = {} if free else {"p": gain_parameter, "p_value": gains.to_array()}
     nlp = NLP(x=x, f=f, g=ca.vertcat(*g), lbx=lbx, ubx=ubx, x0=x0, lbg=np.concatenate(lbg),
               ubg=np.concatenate(ubg), name="closed_loop",
-              residuals=least_squares.residuals if least_squares is not None else None)
-    return ClosedLoopProblem(nlp, variables, ca.Function("torque", [x], [tau]),
-                             ca.Function("reference", [x], [reference_rows]), free,
-                             ca.Function("open_loop_torque", [x], [tau_open]), least_squares)
+              residuals=least_squares.residuals if least_squares is not None else None,
+              **parameters)
+
+    def of_x(name: str, expression) -> ca.Function:
+        """x_raw → ``expression``, with fixed gains put in."""
+        if free:
+            return ca.Function(name, [x], [expression])
+        inner = ca.Function(name, [x, gain_parameter], [expression])
+        return ca.Function(name, [x], [inner(x, ca.DM(gains.to_array()))])
+
+    return ClosedLoopProblem(nlp, variables, of_x("torque", tau),
+                             of_x("reference", reference_rows), free,
+                             of_x("open_loop_torque", tau_open), least_squares)

@@ -46,3 +46,43 @@ def test_torque_rate_skips_the_switch_to_pd():
     assert rate.shape == (6, 4)
     np.testing.assert_allclose(rate[1:], 50.0)
     np.testing.assert_allclose(rate[0], [50.0, 0.0, 0.0, 0.0])
+
+
+def test_fixed_gains_are_a_parameter_so_starts_share_one_structure():
+    from backends.cache import structure_key
+    from pinid import Participant
+    from pinid.closed_loop import build_closed_loop_problem
+    from pinid.gains import Gains
+    from pinid.model import GaitModel
+    from pinid.phases import phase_schedule
+    from pinid.swing_path import default_swing_path
+    from pinid.trial import GaitEvents
+
+    model = GaitModel.from_participant(Participant(1.80, 75.0, "S1", "male"))
+    time_s = np.arange(0.0, 1.6 + 1e-9, 0.02)
+    events = {"r": GaitEvents(np.array([0.7]), np.array([0.3])),
+              "l": GaitEvents(np.array([1.25]), np.array([0.85]))}
+    phase = 2 * np.pi * time_s / 1.1
+    q = np.zeros((9, len(time_s)))
+    q[1], q[3], q[4] = 0.9, 0.15 + 0.35 * np.sin(phase), 0.5 + 0.2 * np.sin(phase)
+    q[6], q[7] = 0.15 - 0.35 * np.sin(phase), 0.5 - 0.2 * np.sin(phase)
+    v = np.gradient(q, time_s, axis=1)
+    schedule = phase_schedule(time_s, events)
+
+    def problem(gains):
+        return build_closed_loop_problem(
+            model, time_s, np.full(len(time_s), 1.2), schedule, default_swing_path(),
+            lambda blocks: ca.sumsqr(blocks["q"] - q), q, v, gains=gains)
+
+    soft, stiff = problem(Gains()), problem(Gains(Kp_hip=3000.0, Kd_hip=300.0))
+    assert structure_key(soft.nlp) == structure_key(stiff.nlp)
+    np.testing.assert_array_equal(stiff.nlp.p_value, Gains(Kp_hip=3000.0, Kd_hip=300.0)
+                                  .to_array())
+    # The unpacked torques use each problem's own gains: PD torque scales with Kp, Kd.
+    x = soft.nlp.x0
+    swinging = schedule.swinging["r"]
+    pd_soft = soft.unpack(x)["tau_total"][0] - soft.unpack(x)["tau_open"][0]
+    pd_stiff = stiff.unpack(x)["tau_total"][0] - stiff.unpack(x)["tau_open"][0]
+    assert np.abs(pd_soft[swinging]).max() > 1.0
+    np.testing.assert_allclose(pd_soft[~swinging], 0.0)
+    assert not np.allclose(pd_soft, pd_stiff)

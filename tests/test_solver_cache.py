@@ -1,0 +1,58 @@
+"""Built solvers shared between NLPs of one structure (backends.cache)."""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from backends import NLP, get_backend
+from backends.cache import SolverCache, shared_solvers, structure_key
+
+
+def _rosenbrock(x0, lbx=-5.0, scale=100.0, p_value=1.0) -> NLP:
+    x, p = ca.MX.sym("x", 2), ca.MX.sym("p")
+    return NLP(x=x, f=(p - x[0]) ** 2 + scale * (x[1] - x[0] ** 2) ** 2, g=x[0] + x[1],
+               lbx=[lbx, lbx], ubx=[5, 5], x0=x0, lbg=[-10], ubg=[10], p=p, p_value=[p_value])
+
+
+@pytest.fixture
+def fresh_cache():
+    entries = shared_solvers.max_entries
+    shared_solvers.clear()
+    shared_solvers.hits = shared_solvers.misses = 0
+    yield shared_solvers
+    shared_solvers.clear()
+    shared_solvers.max_entries = entries
+
+
+def test_same_structure_same_key_whatever_start_bounds_and_parameters():
+    a = _rosenbrock([0, 0])
+    b = _rosenbrock([1.5, -2], lbx=-4.0, p_value=0.5)
+    assert structure_key(a) == structure_key(b)
+    assert structure_key(a) != structure_key(_rosenbrock([0, 0], scale=10.0))
+
+
+def test_starts_share_one_built_solver_and_keep_their_own_answers(fresh_cache):
+    backend = get_backend("ipopt")
+    first = backend.solve(_rosenbrock([0, 0]))
+    # Another NLP object of the same structure, another start and parameter: no new build.
+    second = get_backend("ipopt").solve(_rosenbrock([-1.2, 1], p_value=0.5))
+    assert (fresh_cache.misses, fresh_cache.hits) == (1, 1)
+    assert first.converged and second.converged
+    np.testing.assert_allclose(first.x, [1.0, 1.0], atol=1e-6)
+    np.testing.assert_allclose(second.x, [0.5, 0.25], atol=1e-6)  # its own p, not the first's
+    # Other options build their own solver.
+    get_backend("ipopt", tol=1e-6).solve(_rosenbrock([0, 0]))
+    assert fresh_cache.misses == 2
+
+
+def test_sharing_off_and_eviction(fresh_cache):
+    fresh_cache.max_entries = 0
+    get_backend("ipopt").solve(_rosenbrock([0, 0]))
+    get_backend("ipopt").solve(_rosenbrock([0, 0]))
+    assert (fresh_cache.misses, fresh_cache.hits, len(fresh_cache)) == (2, 0, 0)
+    cache = SolverCache(max_entries=2)
+    for key in "abc":
+        cache.get(key, lambda key=key: key.upper())
+    assert len(cache) == 2 and cache.get("a", lambda: "new") == "new"  # "a" was evicted
+    with pytest.raises(ValueError, match="max_entries"):
+        SolverCache(max_entries=-1)
