@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from .base import Backend
+from .cache import shared_solvers
 from .ipopt import IpoptBackend
 from .nlp import NLP, InvalidNLPError
 from .result import Result, Status
@@ -24,6 +25,7 @@ __all__ = [
     "get_backend",
     "available_backends",
     "register_backend",
+    "shared_solvers",
 ]
 
 _REGISTRY: dict[str, Callable[..., Backend]] = {"ipopt": IpoptBackend}

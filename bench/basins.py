@@ -39,7 +39,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from backends import Backend, get_backend  # noqa: E402
+from backends import Backend  # noqa: E402
 from pinid import Participant  # noqa: E402
 from pinid.benchmark import cache_dir  # noqa: E402
 from pinid.gains import GAIN_BOUNDS, GAIN_NAMES, Gains, unrecovered_gains  # noqa: E402
@@ -47,6 +47,7 @@ from pinid.identification import (  # noqa: E402
     Formulation,
     expected_standard_errors,
     fit_metrics,
+    identification_backend,
     perturbed_gains,
     solve_start,
 )
@@ -143,7 +144,7 @@ def recovered(start: dict, case: TrialCase) -> bool:
 
 def run_start(case: TrialCase, strategy: str, seed: int, gains: Gains | None,
               options: dict, formulation: Formulation | None = None) -> dict:
-    backend = RecordingBackend(get_backend("ipopt", **options))
+    backend = RecordingBackend(identification_backend("ipopt", **options))
     result = solve_start(case.trial, case.model, case.path, seed, initial_gains=gains,
                          formulation=formulation, backend=backend)
     return {"trial": case.label, "strategy": strategy, "seed": seed,

@@ -1,14 +1,27 @@
-"""Identification cost: one 10-s, 50 Hz solve, and time per iteration against node count.
+"""Identification cost: one 10-s, 50 Hz start under pinid's former and current configuration,
+and time per iteration against node count.
 
-    python bench/identify.py [--trial TRIAL.json] [--iterations 25]
+    python bench/identify.py [--trial TRIAL.json] [--configs before default] [--iterations 25]
+        [--no-scaling]
 
-Without ``--trial`` it first makes a synthetic 10-s trial (1.80 m, 75 kg, 1.2 m/s). The
-scaling runs resample that trial to 101, 251, 501 and 1001 nodes (10, 25, 50 and 100 Hz),
-pose each size's identification NLP (its staged start limited to the same iteration count)
-and run a fixed number of IPOPT iterations on it. Time per iteration is the solve's own wall
-time (CasADi's ``t_wall_total``: evaluations and IPOPT's linear algebra); building the solver
-(expanding the graph, generating derivatives) is printed beside it, not counted. The slope is
-the least-squares fit of log(time per iteration) against log(nodes), all measured in this run.
+Without ``--trial`` it makes (and caches in ``$PINID_BENCH_CACHE``, default
+``/tmp/pinid-bench``) a synthetic 10-s trial: 1.80 m, 75 kg, 1.2 m/s, 0.5° noise, seed 1. The
+reference start is pinid's default first start: the informed gains, seed 1, the three stages
+(open-loop fit, fixed-gain closed loop, identification). Configurations:
+
+- ``before``: every stage solved to IPOPT's ``tol`` (``get_backend("ipopt")``), as pinid did
+  before :func:`pinid.identification.identification_backend`;
+- ``default``: ``identification_backend("ipopt")``, IPOPT stopping at its acceptable level.
+
+Printed per configuration and stage: iterations, wall time, and its split into building the
+solver, evaluating the functions and IPOPT's own work (mostly the linear solver, MUMPS); then
+each configuration's gains, their differences in the standard errors expected at the truth, the
+RMS, and the wall-time ratio against the first configuration, all measured in this run.
+
+The scaling runs resample the trial to 101, 251, 501 and 1001 nodes, pose each size's
+identification NLP (its stages limited to ``--iterations``) and time that many IPOPT iterations
+(CasADi's ``t_wall_total``: evaluations and linear algebra, the build not counted). The slope is
+the least-squares fit of log(time per iteration) against log(nodes).
 """
 
 from __future__ import annotations
@@ -23,13 +36,61 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from backends import get_backend  # noqa: E402
+from backends import get_backend, shared_solvers  # noqa: E402
+from backends.base import Backend  # noqa: E402
 from pinid import Participant  # noqa: E402
-from pinid.identification import identification_problem, solve_start  # noqa: E402
+from pinid.benchmark import cache_dir  # noqa: E402
+from pinid.gains import GAIN_NAMES  # noqa: E402
+from pinid.identification import (  # noqa: E402
+    expected_standard_errors,
+    identification_backend,
+    identification_problem,
+    solve_start,
+)
+from pinid.identification.informed import informed_gains  # noqa: E402
 from pinid.model import GaitModel  # noqa: E402
 from pinid.swing_path import SwingPath  # noqa: E402
 from pinid.synthetic import make_synthetic_trial  # noqa: E402
-from pinid.trial import load_trial  # noqa: E402
+from pinid.trial import load_trial, save_trial  # noqa: E402
+
+CONFIGS = {
+    "before": ("every stage to IPOPT's tol (pinid before)", lambda: get_backend("ipopt")),
+    "default": ("IPOPT's acceptable level (default)", lambda: identification_backend("ipopt")),
+}
+STAGES = ("open-loop fit", "fixed gains", "identification")
+
+
+class TimedBackend(Backend):
+    """Forwards to ``inner`` with CasADi's timers on and records each solve's split."""
+
+    def __init__(self, inner):
+        self.inner = inner
+        self.inner.casadi_options["record_time"] = True
+        self.name = inner.name
+        self.solves: list[dict] = []
+
+    def solve(self, nlp, x0=None, lam_g0=None, lam_x0=None):
+        result = self.inner.solve(nlp, x0, lam_g0, lam_x0)
+        solve_s = float(result.stats.get("t_wall_total", result.wall_time_s))
+        evaluations = sum(v for k, v in result.stats.items() if k.startswith("t_wall_nlp_"))
+        self.solves.append({"iterations": result.iterations, "wall": result.wall_time_s,
+                            "build": result.wall_time_s - solve_s, "evaluations": evaluations,
+                            "ipopt": solve_s - evaluations, "status": result.status.value})
+        return result
+
+
+def reference_trial(path: Path | None):
+    if path is not None:
+        return load_trial(path)
+    cached = cache_dir() / "identify_S1_1.80m_75kg_1.2mps_10s_seed1.json"
+    if cached.exists():
+        return load_trial(cached)
+    print("making a 10-s synthetic trial ...", flush=True)
+    participant = Participant(1.80, 75.0, "S1")
+    trial = make_synthetic_trial(GaitModel.from_participant(participant), participant, 1.2,
+                                 10.0, seed=1).trial
+    save_trial(trial, cached)
+    return trial
 
 
 def resample(trial, nodes: int):
@@ -39,33 +100,47 @@ def resample(trial, nodes: int):
     return dataclasses.replace(trial, time_s=time_s, q=q, belt_speed_mps=belt)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--trial", type=Path, help="a 10-s synthetic trial (made if absent)")
-    parser.add_argument("--iterations", type=int, default=25,
-                        help="IPOPT iterations timed per size in the scaling runs")
-    args = parser.parse_args()
-    participant = Participant(1.80, 75.0, "S1")
-    model = GaitModel.from_participant(participant)
-    if args.trial:
-        trial = load_trial(args.trial)
-    else:
-        print("making a 10-s synthetic trial ...", flush=True)
-        trial = make_synthetic_trial(model, participant, 1.2, 10.0, seed=1).trial
-    path = SwingPath.from_dict(trial.truth["swing_path"])
+def compare_configs(trial, model, path, names: list[str]) -> None:
+    start_gains = informed_gains(trial, model, path).gains
+    expected = expected_standard_errors(trial, model)
+    runs = {}
+    for name in names:
+        label, make = CONFIGS[name]
+        backend = TimedBackend(make())
+        result = solve_start(trial, model, path, seed=1, initial_gains=start_gains,
+                             backend=backend)
+        runs[name] = result
+        shared_solvers.clear()  # the next configuration builds its own (2 GB each at 10 s)
+        print(f"\n{name}: {label}: {result.status}, {result.iterations} iterations, "
+              f"{result.wall_time_s:.1f} s, RMS {result.rms_deg:.4f}°")
+        print(f"  {'stage':16s} {'iterations':>10s} {'wall s':>8s} {'build s':>8s} "
+              f"{'evals s':>8s} {'IPOPT s':>8s} {'ms/it (evals+IPOPT)':>20s}")
+        for stage, solve in zip(STAGES, backend.solves, strict=False):
+            per_iteration = 1e3 * (solve["evaluations"] + solve["ipopt"]) / max(
+                solve["iterations"], 1)
+            print(f"  {stage:16s} {solve['iterations']:10d} {solve['wall']:8.1f} "
+                  f"{solve['build']:8.1f} {solve['evaluations']:8.1f} {solve['ipopt']:8.1f} "
+                  f"{per_iteration:20.0f}  {solve['status']}")
+        print("  gains: " + ", ".join(f"{n} {result.gains.get(n, float('nan')):.4g}"
+                                      for n in GAIN_NAMES), flush=True)
+    reference = names[0]
+    for name in names[1:]:
+        a, b = runs[reference], runs[name]
+        shifts = {n: (b.gains[n] - a.gains[n]) / expected[n] for n in GAIN_NAMES
+                  if expected.get(n) and n in a.gains and n in b.gains}
+        print(f"\n{name} against {reference}: wall time {a.wall_time_s / b.wall_time_s:.2f}x "
+              f"faster ({a.wall_time_s:.1f} s / {b.wall_time_s:.1f} s), iterations "
+              f"{a.iterations} / {b.iterations}, RMS {100 * (b.rms_deg / a.rms_deg - 1):+.2f} %, "
+              "gains moved by (expected standard errors) "
+              + ", ".join(f"{n} {s:+.2f}" for n, s in shifts.items()))
 
-    result = solve_start(trial, model, path, seed=1, backend="ipopt")
-    print(f"10-s identification (whole staged start, builds included), "
-          f"{len(trial.time_s)} nodes, IPOPT: {result.status}, "
-          f"{result.iterations} iterations, {result.wall_time_s:.1f} s "
-          f"({result.wall_time_s / max(result.iterations, 1):.3f} s/iteration)")
 
+def scaling(trial, model, path, iterations: int) -> None:
     print(f"\n{'nodes':>6s} {'iterations':>10s} {'solve s':>8s} {'build s':>8s} "
           f"{'s/iteration':>12s}")
     sizes, per_iteration = [101, 251, 501, 1001], []
-    # record_time: CasADi reports the solve's own wall time (t_wall_total), without the build
-    limited = get_backend("ipopt", max_iter=args.iterations,
-                          casadi_options={"record_time": True})
+    limited = identification_backend("ipopt", max_iter=iterations,
+                                     casadi_options={"record_time": True})
     for nodes in sizes:
         problem, _, _ = identification_problem(resample(trial, nodes), model, path, seed=1,
                                                backend=limited)
@@ -80,6 +155,24 @@ def main() -> None:
               f"{per_iteration[-1]:12.4f}", flush=True)
     slope = np.polyfit(np.log(sizes), np.log(per_iteration), 1)[0]
     print(f"\nlog-log slope of time per iteration against nodes: {slope:.2f}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trial", type=Path, help="a 10-s synthetic trial (made if absent)")
+    parser.add_argument("--configs", nargs="+", default=list(CONFIGS), choices=list(CONFIGS),
+                        help="configurations of the reference start (the first is the reference)")
+    parser.add_argument("--iterations", type=int, default=25,
+                        help="IPOPT iterations timed per size in the scaling runs")
+    parser.add_argument("--no-scaling", action="store_true", help="skip the scaling runs")
+    args = parser.parse_args()
+    trial = reference_trial(args.trial)
+    model = GaitModel.from_participant(trial.participant)
+    path = SwingPath.from_dict(trial.truth["swing_path"])
+    print(f"reference start: {trial.name}, {len(trial.time_s)} nodes, informed gains, seed 1")
+    compare_configs(trial, model, path, args.configs)
+    if not args.no_scaling:
+        scaling(trial, model, path, args.iterations)
 
 
 if __name__ == "__main__":

@@ -56,3 +56,16 @@ def test_sharing_off_and_eviction(fresh_cache):
     assert len(cache) == 2 and cache.get("a", lambda: "new") == "new"  # "a" was evicted
     with pytest.raises(ValueError, match="max_entries"):
         SolverCache(max_entries=-1)
+
+
+def test_identification_backend_stops_at_ipopts_acceptable_level_by_default():
+    from pinid.identification import IDENTIFICATION_IPOPT_OPTIONS, identification_backend
+
+    default = identification_backend()
+    for name, value in IDENTIFICATION_IPOPT_OPTIONS.items():
+        assert default.ipopt_options[name] == value
+    capped = identification_backend("ipopt", max_iter=50, acceptable_tol=1e-6)
+    assert capped.ipopt_options["max_iter"] == 50 and capped.ipopt_options["acceptable_tol"] == 1e-6
+    given = get_backend("ipopt")  # pinid's former configuration: every stage to IPOPT's tol
+    assert identification_backend(given) is given and "acceptable_tol" not in given.ipopt_options
+    assert identification_backend("sqp-osqp").name == "sqp-osqp"

@@ -9,13 +9,15 @@ from typing import Any
 
 import numpy as np
 
-from backends import Backend, get_backend
+from backends import Backend
+from backends.cache import shared_solvers
 
 from ..errors import InputError
 from ..gains import GAIN_NAMES, Gains
 from ..model import GaitModel
 from ..swing_path import SwingPath
 from ..trial import Trial
+from .backend import identification_backend
 from .formulation import LEG_ROWS, Formulation
 from .problem import check_trial, resolve_swing_path
 from .result import IdentificationResult, StartResult, fit_metrics
@@ -38,7 +40,7 @@ def solve_start(trial: Trial, model: GaitModel, swing_path: SwingPath, seed: int
     failure."""
     check_trial(trial)
     formulation = formulation or Formulation()
-    solver = get_backend(backend)
+    solver = identification_backend(backend)
     given = initial_gains
     if initial_gains is None:  # the draw identification_problem makes from the same seed
         initial_gains = draw_gains(np.random.default_rng(seed), formulation.gain_bounds)
@@ -166,7 +168,7 @@ def identify(
         raise InputError("workers", f"{workers} is out of range", "1 to 64")
     formulation = formulation or Formulation()
     strategy = strategy or StartStrategy()
-    solver = get_backend(backend)
+    solver = identification_backend(backend)
     if model is None:
         model = GaitModel.from_participant(trial.participant)
     path = resolve_swing_path(swing_path, trial, model)
@@ -180,15 +182,20 @@ def identify(
             for i, gains in enumerate(initial_gains or [None] * starts)]
     results: list[StartResult] = []
     bar = _progress(starts, progress)
-    if workers == 1:
-        for job in jobs:
-            results.append(solve_start(*job))
-            bar(results[-1])
-    else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for result in pool.map(_worker, jobs):
-                results.append(result)
-                bar(result)
+    # The starts share their stages' built solvers (backends.cache): built by the first start
+    # in each process, freed here, since no other trial has their structure.
+    try:
+        if workers == 1:
+            for job in jobs:
+                results.append(solve_start(*job))
+                bar(results[-1])
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                for result in pool.map(_worker, jobs):
+                    results.append(result)
+                    bar(result)
+    finally:
+        shared_solvers.clear()
     return IdentificationResult(solver.name, trial.name, results, dict(trial.truth), path,
                                 trial.time_s, participant=trial.participant,
                                 formulation=formulation, strategy=strategy,

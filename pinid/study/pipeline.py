@@ -183,10 +183,11 @@ def identification_settings(values: dict[str, Any], gain_bounds: dict | None = N
 
 def solver(study: Study):
     """The study's NLP backend object (typed error on an unknown name)."""
-    from backends import UnknownBackendError, get_backend
+    from backends import UnknownBackendError
+    from pinid.identification import identification_backend
 
     try:
-        return get_backend(study.backend, **study.backend_options)
+        return identification_backend(study.backend, **study.backend_options)
     except UnknownBackendError as error:
         raise InputError("solver.backend", str(error)) from None
     except TypeError as error:
