@@ -1,7 +1,7 @@
-"""Identification cost: one 10-s, 50 Hz start under pinid's former and current configuration,
-and time per iteration against node count.
+"""Identification cost: one 10-s, 50 Hz start under pinid's default and the early stop, and
+time per iteration against node count.
 
-    python bench/identify.py [--trial TRIAL.json] [--configs before default] [--iterations 25]
+    python bench/identify.py [--trial TRIAL.json] [--configs default acceptable] [--iterations 25]
         [--no-scaling]
 
 Without ``--trial`` it makes (and caches in ``$PINID_BENCH_CACHE``, default
@@ -9,16 +9,17 @@ Without ``--trial`` it makes (and caches in ``$PINID_BENCH_CACHE``, default
 reference start is pinid's default first start: the informed gains, seed 1, the three stages
 (open-loop fit, fixed-gain closed loop, identification). Configurations:
 
-- ``before``: every stage solved to IPOPT's ``tol`` (``get_backend("ipopt")``), as pinid did
-  before :func:`pinid.identification.identification_backend`;
-- ``default``: ``identification_backend("ipopt")``, IPOPT stopping at its acceptable level.
+- ``default``: every stage solved to IPOPT's ``tol`` (``identification_backend("ipopt")``);
+- ``acceptable``: ``identification_backend("ipopt", acceptable_stop=True)``, IPOPT stopping at
+  its acceptable level (:data:`pinid.identification.ACCEPTABLE_STOP`).
 
 Printed per configuration and stage: iterations, wall time, and its split into building the
 solver, evaluating the functions and IPOPT's own work (mostly the linear solver, MUMPS); then
 each configuration's gains, their differences in the standard errors expected at the truth, the
 RMS, and the wall-time ratio against the first configuration, all measured in this run.
 
-The scaling runs resample the trial to 101, 251, 501 and 1001 nodes, pose each size's
+The scaling runs take 101, 251 and 501 nodes (2, 5 and 10 s at 50 Hz) and 1001 (the 10 s
+resampled to 100 Hz), pose each size's
 identification NLP (its stages limited to ``--iterations``) and time that many IPOPT iterations
 (CasADi's ``t_wall_total``: evaluations and linear algebra, the build not counted). The slope is
 the least-squares fit of log(time per iteration) against log(nodes).
@@ -36,10 +37,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from backends import get_backend, shared_solvers  # noqa: E402
+from backends import shared_solvers  # noqa: E402
 from backends.base import Backend  # noqa: E402
 from pinid import Participant  # noqa: E402
-from pinid.benchmark import cache_dir  # noqa: E402
+from pinid.benchmark import cache_dir, crop_trial  # noqa: E402
 from pinid.gains import GAIN_NAMES  # noqa: E402
 from pinid.identification import (  # noqa: E402
     expected_standard_errors,
@@ -54,8 +55,9 @@ from pinid.synthetic import make_synthetic_trial  # noqa: E402
 from pinid.trial import load_trial, save_trial  # noqa: E402
 
 CONFIGS = {
-    "before": ("every stage to IPOPT's tol (pinid before)", lambda: get_backend("ipopt")),
-    "default": ("IPOPT's acceptable level (default)", lambda: identification_backend("ipopt")),
+    "default": ("every stage to IPOPT's tol (default)", lambda: identification_backend("ipopt")),
+    "acceptable": ("IPOPT's acceptable level (identification_backend's acceptable_stop)",
+                   lambda: identification_backend("ipopt", acceptable_stop=True)),
 }
 STAGES = ("open-loop fit", "fixed gains", "identification")
 
@@ -94,6 +96,11 @@ def reference_trial(path: Path | None):
 
 
 def resample(trial, nodes: int):
+    """``trial`` with ``nodes`` nodes: its first (nodes − 1) / 50 s at 50 Hz up to its length,
+    then its whole length resampled (trials are 20–200 Hz)."""
+    seconds = (nodes - 1) / 50.0
+    if seconds < trial.time_s[-1] - trial.time_s[0] - 1e-9:
+        return crop_trial(trial, seconds)
     time_s = np.linspace(trial.time_s[0], trial.time_s[-1], nodes)
     q = np.column_stack([np.interp(time_s, trial.time_s, c) for c in trial.q.T])
     belt = np.interp(time_s, trial.time_s, trial.belt_speed_mps)

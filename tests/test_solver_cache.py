@@ -58,14 +58,18 @@ def test_sharing_off_and_eviction(fresh_cache):
         SolverCache(max_entries=-1)
 
 
-def test_identification_backend_stops_at_ipopts_acceptable_level_by_default():
-    from pinid.identification import IDENTIFICATION_IPOPT_OPTIONS, identification_backend
+def test_identification_backend_stops_early_only_when_asked():
+    from pinid.identification import ACCEPTABLE_STOP, identification_backend
 
-    default = identification_backend()
-    for name, value in IDENTIFICATION_IPOPT_OPTIONS.items():
-        assert default.ipopt_options[name] == value
-    capped = identification_backend("ipopt", max_iter=50, acceptable_tol=1e-6)
+    assert "acceptable_tol" not in identification_backend().ipopt_options  # every stage to tol
+    early = identification_backend("ipopt", acceptable_stop=True)
+    for name, value in ACCEPTABLE_STOP.items():
+        assert early.ipopt_options[name] == value
+    capped = identification_backend("ipopt", acceptable_stop=True, max_iter=50,
+                                    acceptable_tol=1e-6)
     assert capped.ipopt_options["max_iter"] == 50 and capped.ipopt_options["acceptable_tol"] == 1e-6
-    given = get_backend("ipopt")  # pinid's former configuration: every stage to IPOPT's tol
-    assert identification_backend(given) is given and "acceptable_tol" not in given.ipopt_options
+    given = get_backend("ipopt")
+    assert identification_backend(given) is given
     assert identification_backend("sqp-osqp").name == "sqp-osqp"
+    with pytest.raises(ValueError, match="acceptable_stop"):
+        identification_backend("sqp-osqp", acceptable_stop=True)

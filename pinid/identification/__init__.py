@@ -25,7 +25,7 @@ from __future__ import annotations
 import importlib
 
 _EXPORTS: dict[str, tuple[str, ...]] = {
-    "backend": ("IDENTIFICATION_IPOPT_OPTIONS", "identification_backend"),
+    "backend": ("ACCEPTABLE_STOP", "identification_backend"),
     "formulation": ("LEG_ROWS", "Formulation"),
     "objective": ("TORQUE", "TORQUE_RATE", "TRACKING", "tracking_objective"),
     "problem": ("check_trial", "closed_loop_problem", "resolve_swing_path", "trial_swing_path"),
