@@ -10,8 +10,9 @@ reference start is pinid's default first start: the informed gains, seed 1, the 
 (open-loop fit, fixed-gain closed loop, identification). Configurations:
 
 - ``default``: every stage solved to IPOPT's ``tol`` (``identification_backend("ipopt")``);
-- ``acceptable``: ``identification_backend("ipopt", acceptable_stop=True)``, IPOPT stopping at
-  its acceptable level (:data:`pinid.identification.ACCEPTABLE_STOP`).
+- ``acceptable``: ``identification_backend("ipopt", acceptable_stop=True)``, each solve
+  stopped at IPOPT's acceptable level (:data:`pinid.identification.ACCEPTABLE_STOP`), then
+  polished to ``tol`` warm-started from there.
 
 Printed per configuration and stage: iterations, wall time, and its split into building the
 solver, evaluating the functions and IPOPT's own work (mostly the linear solver, MUMPS); then
@@ -56,7 +57,7 @@ from pinid.trial import load_trial, save_trial  # noqa: E402
 
 CONFIGS = {
     "default": ("every stage to IPOPT's tol (default)", lambda: identification_backend("ipopt")),
-    "acceptable": ("IPOPT's acceptable level (identification_backend's acceptable_stop)",
+    "acceptable": ("IPOPT's acceptable level, then polished to tol (acceptable_stop)",
                    lambda: identification_backend("ipopt", acceptable_stop=True)),
 }
 STAGES = ("open-loop fit", "fixed gains", "identification")

@@ -60,16 +60,41 @@ def test_sharing_off_and_eviction(fresh_cache):
 
 def test_identification_backend_stops_early_only_when_asked():
     from pinid.identification import ACCEPTABLE_STOP, identification_backend
+    from pinid.identification.backend import POLISH_MAX_ITERATIONS
 
     assert "acceptable_tol" not in identification_backend().ipopt_options  # every stage to tol
     early = identification_backend("ipopt", acceptable_stop=True)
     for name, value in ACCEPTABLE_STOP.items():
-        assert early.ipopt_options[name] == value
+        assert early.early.ipopt_options[name] == value
+        assert name not in early.polish.ipopt_options  # the polish goes to IPOPT's tol
+    assert early.polish.ipopt_options["max_iter"] == POLISH_MAX_ITERATIONS
     capped = identification_backend("ipopt", acceptable_stop=True, max_iter=50,
                                     acceptable_tol=1e-6)
-    assert capped.ipopt_options["max_iter"] == 50 and capped.ipopt_options["acceptable_tol"] == 1e-6
+    assert capped.early.ipopt_options["max_iter"] == 50
+    assert capped.early.ipopt_options["acceptable_tol"] == 1e-6
+    assert capped.polish.ipopt_options["max_iter"] == 50
     given = get_backend("ipopt")
     assert identification_backend(given) is given
     assert identification_backend("sqp-osqp").name == "sqp-osqp"
     with pytest.raises(ValueError, match="acceptable_stop"):
         identification_backend("sqp-osqp", acceptable_stop=True)
+
+
+def test_an_acceptable_stop_is_polished_to_tol_from_its_own_point(fresh_cache):
+    from backends.polish import PolishedBackend
+
+    loose = {"acceptable_tol": 1e3, "acceptable_iter": 1, "acceptable_constr_viol_tol": 1e3,
+             "acceptable_dual_inf_tol": 1e10, "acceptable_compl_inf_tol": 1e3}
+    early = get_backend("ipopt", tol=1e-12, **loose)
+    nlp = _rosenbrock([-1.2, 1.0])
+    stopped = early.solve(nlp)
+    assert stopped.stats["return_status"] == "Solved_To_Acceptable_Level"
+    assert abs(stopped.x[0] - 1.0) > 1e-3  # stopped far from the optimum
+    result = PolishedBackend(early, get_backend("ipopt")).solve(nlp)
+    assert result.converged and result.stats["return_status"] == "Solve_Succeeded"
+    np.testing.assert_allclose(result.x, [1.0, 1.0], atol=1e-6)
+    assert result.iterations > stopped.iterations and "polished" in result.message
+    # A polish that fails hands back the early answer, saying so.
+    failed = PolishedBackend(early, get_backend("ipopt", max_iter=0)).solve(nlp)
+    np.testing.assert_array_equal(failed.x, stopped.x)
+    assert "the polish from there ended iteration_limit" in failed.message
