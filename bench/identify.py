@@ -40,6 +40,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from backends import shared_solvers  # noqa: E402
 from backends.base import Backend  # noqa: E402
+from backends.polish import PolishedBackend  # noqa: E402
 from pinid import Participant  # noqa: E402
 from pinid.benchmark import cache_dir, crop_trial  # noqa: E402
 from pinid.gains import GAIN_NAMES  # noqa: E402
@@ -64,13 +65,13 @@ STAGES = ("open-loop fit", "fixed gains", "identification")
 
 
 class TimedBackend(Backend):
-    """Forwards to ``inner`` with CasADi's timers on and records each solve's split."""
+    """Forwards to an IPOPT backend ``inner`` with CasADi's timers on and appends each solve's
+    split to ``solves`` (tagged ``tag``)."""
 
-    def __init__(self, inner):
-        self.inner = inner
+    def __init__(self, inner, solves: list[dict], tag: str = ""):
+        self.inner, self.solves, self.tag = inner, solves, tag
         self.inner.casadi_options["record_time"] = True
         self.name = inner.name
-        self.solves: list[dict] = []
 
     def solve(self, nlp, x0=None, lam_g0=None, lam_x0=None):
         result = self.inner.solve(nlp, x0, lam_g0, lam_x0)
@@ -78,8 +79,18 @@ class TimedBackend(Backend):
         evaluations = sum(v for k, v in result.stats.items() if k.startswith("t_wall_nlp_"))
         self.solves.append({"iterations": result.iterations, "wall": result.wall_time_s,
                             "build": result.wall_time_s - solve_s, "evaluations": evaluations,
-                            "ipopt": solve_s - evaluations, "status": result.status.value})
+                            "ipopt": solve_s - evaluations, "tag": self.tag,
+                            "status": str(result.stats.get("return_status", result.status))})
         return result
+
+
+def timed(backend, solves: list[dict]):
+    """``backend`` with every IPOPT solve timed into ``solves`` (both solves of a polish)."""
+    if isinstance(backend, PolishedBackend):
+        backend.early = TimedBackend(backend.early, solves, "early")
+        backend.polish = TimedBackend(backend.polish, solves, "polish")
+        return backend
+    return TimedBackend(backend, solves)
 
 
 def reference_trial(path: Path | None):
@@ -114,19 +125,23 @@ def compare_configs(trial, model, path, names: list[str]) -> None:
     runs = {}
     for name in names:
         label, make = CONFIGS[name]
-        backend = TimedBackend(make())
+        solves: list[dict] = []
+        backend = timed(make(), solves)
         result = solve_start(trial, model, path, seed=1, initial_gains=start_gains,
                              backend=backend)
         runs[name] = result
         shared_solvers.clear()  # the next configuration builds its own (2 GB each at 10 s)
         print(f"\n{name}: {label}: {result.status}, {result.iterations} iterations, "
               f"{result.wall_time_s:.1f} s, RMS {result.rms_deg:.4f}°")
-        print(f"  {'stage':16s} {'iterations':>10s} {'wall s':>8s} {'build s':>8s} "
+        print(f"  {'stage':22s} {'iterations':>10s} {'wall s':>8s} {'build s':>8s} "
               f"{'evals s':>8s} {'IPOPT s':>8s} {'ms/it (evals+IPOPT)':>20s}")
-        for stage, solve in zip(STAGES, backend.solves, strict=False):
+        stage = -1
+        for solve in solves:
+            stage += solve["tag"] != "polish"  # a polish belongs to the stage before it
+            label = f"{STAGES[min(stage, 2)]}{' polish' if solve['tag'] == 'polish' else ''}"
             per_iteration = 1e3 * (solve["evaluations"] + solve["ipopt"]) / max(
                 solve["iterations"], 1)
-            print(f"  {stage:16s} {solve['iterations']:10d} {solve['wall']:8.1f} "
+            print(f"  {label:22s} {solve['iterations']:10d} {solve['wall']:8.1f} "
                   f"{solve['build']:8.1f} {solve['evaluations']:8.1f} {solve['ipopt']:8.1f} "
                   f"{per_iteration:20.0f}  {solve['status']}")
         print("  gains: " + ", ".join(f"{n} {result.gains.get(n, float('nan')):.4g}"
