@@ -42,7 +42,7 @@ from backends import shared_solvers  # noqa: E402
 from backends.base import Backend  # noqa: E402
 from backends.polish import PolishedBackend  # noqa: E402
 from pinid import Participant  # noqa: E402
-from pinid.benchmark import cache_dir, crop_trial  # noqa: E402
+from pinid.benchmark import cache_dir, crop_trial, solve_time_split  # noqa: E402
 from pinid.gains import GAIN_NAMES  # noqa: E402
 from pinid.identification import (  # noqa: E402
     expected_standard_errors,
@@ -75,11 +75,8 @@ class TimedBackend(Backend):
 
     def solve(self, nlp, x0=None, lam_g0=None, lam_x0=None):
         result = self.inner.solve(nlp, x0, lam_g0, lam_x0)
-        solve_s = float(result.stats.get("t_wall_total", result.wall_time_s))
-        evaluations = sum(v for k, v in result.stats.items() if k.startswith("t_wall_nlp_"))
         self.solves.append({"iterations": result.iterations, "wall": result.wall_time_s,
-                            "build": result.wall_time_s - solve_s, "evaluations": evaluations,
-                            "ipopt": solve_s - evaluations, "tag": self.tag,
+                            **solve_time_split(result), "tag": self.tag,
                             "status": str(result.stats.get("return_status", result.status))})
         return result
 

@@ -24,6 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from backends.base import Backend  # noqa: E402
 from pinid import Participant  # noqa: E402
+from pinid.benchmark import solve_time_split  # noqa: E402
 from pinid.model import GaitModel  # noqa: E402
 from pinid.periodic import periodic_gait  # noqa: E402
 from pinid.synthetic import closed_loop_backend, make_synthetic_trial  # noqa: E402
@@ -47,11 +48,8 @@ class TimedBackend(Backend):
 
     def solve(self, nlp, x0=None, lam_g0=None, lam_x0=None):
         result = self.inner.solve(nlp, x0, lam_g0, lam_x0)
-        solve_s = float(result.stats.get("t_wall_total", result.wall_time_s))
-        evaluations = sum(v for k, v in result.stats.items() if k.startswith("t_wall_nlp_"))
-        self.split["build"] += result.wall_time_s - solve_s
-        self.split["evaluations"] += evaluations
-        self.split["ipopt"] += solve_s - evaluations
+        for part, seconds in solve_time_split(result).items():
+            self.split[part] += seconds
         return result
 
 

@@ -92,6 +92,15 @@ def reference_trial(progress: bool = False) -> Trial:
     return trial
 
 
+def solve_time_split(result) -> dict[str, float]:
+    """A timed IPOPT solve's wall time (s) split into building the solver, evaluating the
+    functions and IPOPT's own work (mostly the linear solver); needs CasADi's ``record_time``."""
+    solve_s = float(result.stats.get("t_wall_total", result.wall_time_s))
+    evaluations = sum(v for k, v in result.stats.items() if k.startswith("t_wall_nlp_"))
+    return {"build": result.wall_time_s - solve_s, "evaluations": evaluations,
+            "ipopt": solve_s - evaluations}
+
+
 def crop_trial(trial: Trial, seconds: float) -> Trial:
     """The first ``seconds`` of ``trial`` (nodes and gait events inside that window)."""
     end = trial.time_s[0] + seconds + 1e-9

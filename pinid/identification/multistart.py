@@ -9,15 +9,13 @@ from typing import Any
 
 import numpy as np
 
-from backends import Backend
-from backends.cache import shared_solvers
+from backends import Backend, get_backend, shared_solvers
 
 from ..errors import InputError
 from ..gains import GAIN_NAMES, Gains
 from ..model import GaitModel
 from ..swing_path import SwingPath
 from ..trial import Trial
-from .backend import identification_backend
 from .formulation import LEG_ROWS, Formulation
 from .problem import check_trial, resolve_swing_path
 from .result import IdentificationResult, StartResult, fit_metrics
@@ -40,7 +38,7 @@ def solve_start(trial: Trial, model: GaitModel, swing_path: SwingPath, seed: int
     failure."""
     check_trial(trial)
     formulation = formulation or Formulation()
-    solver = identification_backend(backend)
+    solver = get_backend(backend)
     given = initial_gains
     if initial_gains is None:  # the draw identification_problem makes from the same seed
         initial_gains = draw_gains(np.random.default_rng(seed), formulation.gain_bounds)
@@ -168,7 +166,7 @@ def identify(
         raise InputError("workers", f"{workers} is out of range", "1 to 64")
     formulation = formulation or Formulation()
     strategy = strategy or StartStrategy()
-    solver = identification_backend(backend)
+    solver = get_backend(backend)
     if model is None:
         model = GaitModel.from_participant(trial.participant)
     path = resolve_swing_path(swing_path, trial, model)

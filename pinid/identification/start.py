@@ -26,7 +26,6 @@ from ..phases import phase_schedule
 from ..settings import known_fields, setting
 from ..swing_path import SwingPath
 from ..trial import Trial
-from .backend import identification_backend
 from .formulation import Formulation
 from .problem import check_trial, closed_loop_problem
 
@@ -171,7 +170,6 @@ def identification_problem(trial: Trial, model: GaitModel, swing_path: SwingPath
     check_trial(trial)
     formulation = formulation or Formulation()
     strategy = strategy or StartStrategy()
-    backend = identification_backend(backend)
     rng = np.random.default_rng(seed)
     if initial_gains is None:
         initial_gains = draw_gains(rng, formulation.gain_bounds)
