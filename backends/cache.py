@@ -50,10 +50,12 @@ class SolverCache:
     """A least-recently-used store of built solvers, at most ``max_entries`` of them.
 
     ``max_entries`` bounds memory: a 10-s gait identification's IPOPT solver holds about
-    2 GB. 0 disables sharing.
+    2 GB, but a solver built with other options for the same structure borrows its graph and
+    derivatives and holds little more (the six a polished three-stage identification
+    builds: three graphs). 0 disables sharing.
     """
 
-    def __init__(self, max_entries: int = 3):
+    def __init__(self, max_entries: int = 6):
         if max_entries < 0:
             raise ValueError(f"max_entries must be >= 0, got {max_entries}")
         self.max_entries = int(max_entries)
@@ -77,6 +79,15 @@ class SolverCache:
                 while len(self._solvers) > self.max_entries:
                     self._solvers.popitem(last=False)
         return solver
+
+    def find(self, match: Callable[[Hashable], bool]) -> Any | None:
+        """The most recently used solver whose key satisfies ``match``, else None (neither
+        a hit nor a miss)."""
+        with self._lock:
+            for key in reversed(self._solvers):
+                if match(key):
+                    return self._solvers[key]
+        return None
 
     def clear(self) -> None:
         with self._lock:

@@ -27,6 +27,8 @@ _ITER_LIMIT = {
     "Maximum_WallTime_Exceeded",
 }
 _INFEASIBLE = {"Infeasible_Problem_Detected"}
+_DERIVATIVES = {"grad_f": "nlp_grad_f", "jac_g": "nlp_jac_g", "hess_lag": "nlp_hess_l"}
+"""nlpsol's options for user derivative functions, and the names IPOPT's interface gives them."""
 
 
 class IpoptBackend(Backend):
@@ -111,14 +113,22 @@ class IpoptBackend(Backend):
                 per_nlp[warm] = self._build(nlp, warm)
             else:
                 # A CasADi solver is not safe to call from two threads at once: one per thread.
-                options = repr((sorted(self.ipopt_options.items()), self.expand,
-                                sorted(self.casadi_options.items(), key=lambda item: item[0])))
+                thread = threading.get_ident()
+                casadi = repr(sorted(self.casadi_options.items(), key=lambda item: item[0]))
+                options = repr(sorted(self.ipopt_options.items()))
+                family = ("ipopt", structure, self.expand, casadi)
+                sibling = shared_solvers.find(
+                    lambda key: key[:4] == family and key[-1] == thread)
                 per_nlp[warm] = shared_solvers.get(
-                    ("ipopt", structure, options, warm, threading.get_ident()),
-                    lambda: self._build(nlp, warm))
+                    (*family, options, warm, thread),
+                    lambda: self._build(nlp, warm, sibling))
         return per_nlp[warm]
 
-    def _build(self, nlp: NLP, warm: bool) -> ca.Function:
+    def _build(self, nlp: NLP, warm: bool, sibling: ca.Function | None = None) -> ca.Function:
+        """``nlpsol`` for ``nlp``. A ``sibling`` (a solver of the same structure built with
+        other options) lends its oracle and derivative functions, so only IPOPT's options
+        are new: a 10-s gait identification's second solver then builds in seconds instead
+        of the ~55 s of expanding the graph and generating its Hessian again."""
         ipopt = dict(self.ipopt_options)
         if warm:
             ipopt.setdefault("warm_start_init_point", "yes")
@@ -127,6 +137,12 @@ class IpoptBackend(Backend):
             ipopt.setdefault("mu_init", 1e-6)
         opts = {"ipopt": ipopt, "print_time": bool(self.verbose), "error_on_fail": False}
         opts.update(self.casadi_options)
+        if sibling is not None:
+            exact = ipopt.get("hessian_approximation", "exact") == "exact"
+            for option, function in _DERIVATIVES.items():
+                if (option != "hess_lag" or exact) and sibling.has_function(function):
+                    opts.setdefault(option, sibling.get_function(function))
+            return ca.nlpsol(f"{nlp.name}_ipopt", "ipopt", sibling.oracle(), opts)
         problem = nlp.nlpsol_dict()
         if nlp.symbolic_type is ca.MX and self.expand is not False:
             try:

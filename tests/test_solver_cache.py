@@ -98,3 +98,21 @@ def test_an_acceptable_stop_is_polished_to_tol_from_its_own_point(fresh_cache):
     failed = PolishedBackend(early, get_backend("ipopt", max_iter=0)).solve(nlp)
     np.testing.assert_array_equal(failed.x, stopped.x)
     assert "the polish from there ended iteration_limit" in failed.message
+
+
+def test_other_options_reuse_the_built_oracle_and_derivatives(fresh_cache):
+    nlp = _rosenbrock([0, 0])
+    exact, loose = get_backend("ipopt"), get_backend("ipopt", tol=1e-6)
+    assert exact.solve(nlp).converged and loose.solve(nlp).converged
+    first, second = exact._cache[nlp][False], loose._cache[nlp][False]
+    assert first is not second  # options differ: two solvers ...
+    assert hash(first.oracle()) == hash(second.oracle())  # ... one graph
+    for name in ("nlp_hess_l", "nlp_jac_g", "nlp_grad_f"):
+        assert hash(first.get_function(name)) == hash(second.get_function(name))
+    # A quasi-Newton sibling has no Hessian to lend; an exact solver after it makes its own.
+    fresh_cache.clear()
+    quasi = get_backend("ipopt", hessian_approximation="limited-memory")
+    assert quasi.solve(nlp).converged
+    result = get_backend("ipopt", tol=1e-10).solve(nlp)
+    assert result.converged and result.iterations < 30
+    np.testing.assert_allclose(result.x, [1.0, 1.0], atol=1e-8)
