@@ -48,11 +48,10 @@ def test_torque_rate_skips_the_switch_to_pd():
     np.testing.assert_allclose(rate[0], [50.0, 0.0, 0.0, 0.0])
 
 
-def test_fixed_gains_are_a_parameter_so_starts_share_one_structure():
-    from backends.cache import structure_key
+def _walking_problem(gains=None, gain_guess=None):
+    """A 1.6-s closed loop of a sketched gait (S1), tracking its angles."""
     from pinid import Participant
     from pinid.closed_loop import build_closed_loop_problem
-    from pinid.gains import Gains
     from pinid.model import GaitModel
     from pinid.phases import phase_schedule
     from pinid.swing_path import default_swing_path
@@ -68,12 +67,20 @@ def test_fixed_gains_are_a_parameter_so_starts_share_one_structure():
     q[6], q[7] = 0.15 - 0.35 * np.sin(phase), 0.5 - 0.2 * np.sin(phase)
     v = np.gradient(q, time_s, axis=1)
     schedule = phase_schedule(time_s, events)
+    built = build_closed_loop_problem(
+        model, time_s, np.full(len(time_s), 1.2), schedule, default_swing_path(),
+        lambda blocks: ca.sumsqr(blocks["q"] - q), q, v, gains=gains, gain_guess=gain_guess)
+    return built, schedule
+
+
+def test_fixed_gains_are_a_parameter_so_starts_share_one_structure():
+    from backends.cache import structure_key
+    from pinid.gains import Gains
 
     def problem(gains):
-        return build_closed_loop_problem(
-            model, time_s, np.full(len(time_s), 1.2), schedule, default_swing_path(),
-            lambda blocks: ca.sumsqr(blocks["q"] - q), q, v, gains=gains)
+        return _walking_problem(gains)[0]
 
+    schedule = _walking_problem()[1]
     soft, stiff = problem(Gains()), problem(Gains(Kp_hip=3000.0, Kd_hip=300.0))
     assert structure_key(soft.nlp) == structure_key(stiff.nlp)
     np.testing.assert_array_equal(stiff.nlp.p_value, Gains(Kp_hip=3000.0, Kd_hip=300.0)
@@ -86,3 +93,25 @@ def test_fixed_gains_are_a_parameter_so_starts_share_one_structure():
     assert np.abs(pd_soft[swinging]).max() > 1.0
     np.testing.assert_allclose(pd_soft[~swinging], 0.0)
     assert not np.allclose(pd_soft, pd_stiff)
+
+
+def test_held_gains_keep_the_identification_structure_and_their_start():
+    from backends import get_backend
+    from backends.cache import structure_key
+    from pinid.gains import Gains
+    from pinid.identification.start import held_gains
+
+    start = Gains(Kp_hip=900.0, Kd_knee=120.0)
+    free = _walking_problem(gain_guess=Gains())[0]
+    held = held_gains(_walking_problem(gain_guess=start)[0])
+    assert structure_key(held.nlp) == structure_key(free.nlp)  # one solver for both stages
+    index, scale = held.variables.locate("gains")
+    np.testing.assert_allclose(held.nlp.lbx[index] * scale, start.to_array())
+    np.testing.assert_array_equal(held.nlp.lbx[index], held.nlp.ubx[index])
+    others = np.setdiff1d(np.arange(held.nlp.n), index)
+    np.testing.assert_array_equal(held.nlp.lbx[others], free.nlp.lbx[others])
+    # IPOPT moves everything but the gains
+    result = get_backend("ipopt", max_iter=3).solve(held.nlp)
+    moved = held.unpack(result.x)
+    np.testing.assert_allclose(moved["gains"], start.to_array(), rtol=1e-12)
+    assert np.abs(result.x[others] - held.nlp.x0[others]).max() > 1e-6

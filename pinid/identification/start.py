@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from backends import Backend, get_backend
+from backends import Backend
 
 from ..closed_loop import ClosedLoopProblem
 from ..conventions import COORDINATES
@@ -26,6 +26,7 @@ from ..phases import phase_schedule
 from ..settings import known_fields, setting
 from ..swing_path import SwingPath
 from ..trial import Trial
+from .backend import identification_backend
 from .formulation import Formulation
 from .problem import check_trial, closed_loop_problem
 
@@ -112,9 +113,23 @@ def draw_gains(rng: np.random.Generator, bounds: dict) -> Gains:
 
 def _stage_result(backend, problem: ClosedLoopProblem, iterations: int):
     """Solve ``problem``; (its unpacked solution or None, iterations so far)."""
-    result = get_backend(backend).solve(problem.nlp)
+    result = identification_backend(backend).solve(problem.nlp)
     usable = result.status.value in ("converged", "iteration_limit")
     return (problem.unpack(result.x) if usable else None), iterations + result.iterations
+
+
+def held_gains(problem: ClosedLoopProblem) -> ClosedLoopProblem:
+    """``problem`` (free gains) with its gains held at their start by equal bounds.
+
+    IPOPT turns fixed variables into parameters (``fixed_variable_treatment``), so this is the
+    closed loop with fixed gains, but its NLP has the identification's structure: the two
+    stages share one built solver (``backends.cache``), which saves a build of 30–60 s per
+    10-s trial.
+    """
+    index, _ = problem.variables.locate("gains")
+    lbx, ubx = np.array(problem.nlp.lbx, float), np.array(problem.nlp.ubx, float)
+    lbx[index] = ubx[index] = np.asarray(problem.nlp.x0, float)[index]
+    return dataclasses.replace(problem, nlp=dataclasses.replace(problem.nlp, lbx=lbx, ubx=ubx))
 
 
 def staged_start(trial: Trial, smooth: Trial, model: GaitModel, swing_path: SwingPath,
@@ -144,9 +159,9 @@ def staged_start(trial: Trial, smooth: Trial, model: GaitModel, swing_path: Swin
     if staged is not None:
         q, v, tau = staged["q"], staged["v"], staged["tau_total"]
     if strategy.fixed_gain_stage:
-        staged, iterations = _stage_result(backend, closed_loop_problem(
-            trial, model, swing_path, formulation, q, v, tau, gains=initial_gains,
-            gain_guess=initial_gains), iterations)
+        staged, iterations = _stage_result(backend, held_gains(closed_loop_problem(
+            trial, model, swing_path, formulation, q, v, tau, gain_guess=initial_gains)),
+            iterations)
         if staged is not None:
             q, v, tau = staged["q"], staged["v"], staged["tau_total"]
     return q, v, tau, iterations
