@@ -214,9 +214,9 @@ def main() -> None:
                         choices=STRATEGIES)
     parser.add_argument("--max-iter", type=int, default=3000, help="IPOPT iterations per stage")
     parser.add_argument("--output", type=Path, help="JSON file of every start")
-    parser.add_argument("--acceptable-stop", action="store_true",
-                        help="stop each solve at IPOPT's acceptable level "
-                             "(identification_backend's acceptable_stop)")
+    parser.add_argument("--full-solve", action="store_true",
+                        help="solve every stage to IPOPT's tol in one solve, without the "
+                             "default stop at the acceptable level and polish")
     parser.add_argument("--phase-knots", action=argparse.BooleanOptionalAction,
                         default=Formulation().torque_knots_at_phase_changes,
                         help="torque knots also at the phase changes (synthesis and "
@@ -230,7 +230,7 @@ def main() -> None:
     jobs = [(case, strategy, seed, gains) for case in cases for strategy in args.strategies
             for seed, gains in enumerate(start_gains(case, strategy, args.starts, args.seed),
                                          start=1)]
-    options = {"max_iter": args.max_iter, "acceptable_stop": args.acceptable_stop}
+    options = {"max_iter": args.max_iter, "acceptable_stop": not args.full_solve}
     with tqdm(jobs, desc="starts", unit="start") as bar:
         for case, strategy, seed, gains in bar:
             bar.set_postfix_str(f"{case.label} {strategy} {seed}")

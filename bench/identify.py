@@ -1,7 +1,8 @@
-"""Identification cost: one 10-s, 50 Hz start under pinid's default and the early stop, and
-time per iteration against node count.
+"""Identification cost: one 10-s, 50 Hz start under pinid 0.1's configuration (every solve to
+tol) and today's default (the acceptable stop and its polish), and time per iteration against
+node count.
 
-    python bench/identify.py [--trial TRIAL.json] [--configs default acceptable] [--iterations 25]
+    python bench/identify.py [--trial TRIAL.json] [--configs full default] [--iterations 25]
         [--no-scaling]
 
 Without ``--trial`` it makes (and caches in ``$PINID_BENCH_CACHE``, default
@@ -9,10 +10,11 @@ Without ``--trial`` it makes (and caches in ``$PINID_BENCH_CACHE``, default
 reference start is pinid's default first start: the informed gains, seed 1, the three stages
 (open-loop fit, fixed-gain closed loop, identification). Configurations:
 
-- ``default``: every stage solved to IPOPT's ``tol`` (``identification_backend("ipopt")``);
-- ``acceptable``: ``identification_backend("ipopt", acceptable_stop=True)``, each solve
-  stopped at IPOPT's acceptable level (:data:`pinid.identification.ACCEPTABLE_STOP`), then
-  polished to ``tol`` warm-started from there.
+- ``full``: every stage solved to IPOPT's ``tol`` in one solve
+  (``identification_backend("ipopt", acceptable_stop=False)``, ``pinid identify --full-solve``);
+- ``default``: ``identification_backend("ipopt")``, each solve stopped at IPOPT's acceptable
+  level (:data:`pinid.identification.ACCEPTABLE_STOP`), then polished to ``tol`` warm-started
+  from there.
 
 Printed per configuration and stage: iterations, wall time, and its split into building the
 solver, evaluating the functions and IPOPT's own work (mostly the linear solver, MUMPS); then
@@ -57,9 +59,10 @@ from pinid.synthetic import make_synthetic_trial  # noqa: E402
 from pinid.trial import load_trial, save_trial  # noqa: E402
 
 CONFIGS = {
-    "default": ("every stage to IPOPT's tol (default)", lambda: identification_backend("ipopt")),
-    "acceptable": ("IPOPT's acceptable level, then polished to tol (acceptable_stop)",
-                   lambda: identification_backend("ipopt", acceptable_stop=True)),
+    "full": ("every stage to IPOPT's tol in one solve (--full-solve)",
+             lambda: identification_backend("ipopt", acceptable_stop=False)),
+    "default": ("IPOPT's acceptable level, then polished to tol (default)",
+                lambda: identification_backend("ipopt")),
 }
 STAGES = ("open-loop fit", "fixed gains", "identification")
 
@@ -159,7 +162,7 @@ def scaling(trial, model, path, iterations: int) -> None:
     print(f"\n{'nodes':>6s} {'iterations':>10s} {'solve s':>8s} {'build s':>8s} "
           f"{'s/iteration':>12s}")
     sizes, per_iteration = [101, 251, 501, 1001], []
-    limited = identification_backend("ipopt", max_iter=iterations,
+    limited = identification_backend("ipopt", acceptable_stop=False, max_iter=iterations,
                                      casadi_options={"record_time": True})
     for nodes in sizes:
         problem, _, _ = identification_problem(resample(trial, nodes), model, path, seed=1,

@@ -168,6 +168,16 @@ def test_command_line_defaults_come_from_the_settings():
     smooth = formulation_from_args(parser.parse_args(["identify", "t.json", "--no-phase-knots",
                                                       "-o", "r"]))
     assert not smooth.torque_knots_at_phase_changes
+    from backends.ipopt import IpoptBackend
+    from backends.polish import PolishedBackend
+    from pinid.cli.identify import backend_from_args
+
+    assert isinstance(backend_from_args(identify_args), PolishedBackend)  # the default
+    full = backend_from_args(parser.parse_args(["identify", "t.json", "--full-solve", "-o", "r"]))
+    assert isinstance(full, IpoptBackend) and "acceptable_tol" not in full.ipopt_options
+    sqp = backend_from_args(parser.parse_args(["identify", "t.json", "--backend", "sqp-osqp",
+                                               "-o", "r"]))
+    assert sqp.name == "sqp-osqp" and not isinstance(sqp, PolishedBackend)
 
 
 def test_start_gains_informed_random_and_truth(monkeypatch):

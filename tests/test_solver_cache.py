@@ -58,12 +58,15 @@ def test_sharing_off_and_eviction(fresh_cache):
         SolverCache(max_entries=-1)
 
 
-def test_identification_backend_stops_early_only_when_asked():
+def test_identification_backend_stops_early_and_polishes_by_default_for_ipopt():
+    from backends.polish import PolishedBackend
     from pinid.identification import ACCEPTABLE_STOP, identification_backend
     from pinid.identification.backend import POLISH_MAX_ITERATIONS
 
-    assert "acceptable_tol" not in identification_backend().ipopt_options  # every stage to tol
-    early = identification_backend("ipopt", acceptable_stop=True)
+    full = identification_backend(acceptable_stop=False)
+    assert "acceptable_tol" not in full.ipopt_options  # every stage to tol in one solve
+    early = identification_backend()
+    assert isinstance(early, PolishedBackend)
     for name, value in ACCEPTABLE_STOP.items():
         assert early.early.ipopt_options[name] == value
         assert name not in early.polish.ipopt_options  # the polish goes to IPOPT's tol
@@ -76,6 +79,7 @@ def test_identification_backend_stops_early_only_when_asked():
     given = get_backend("ipopt")
     assert identification_backend(given) is given
     assert identification_backend("sqp-osqp").name == "sqp-osqp"
+    assert not isinstance(identification_backend("sqp-osqp"), PolishedBackend)
     with pytest.raises(ValueError, match="acceptable_stop"):
         identification_backend("sqp-osqp", acceptable_stop=True)
 

@@ -31,9 +31,7 @@ def _segment_table(participant) -> None:
 
 def run_demo(out_dir: Path) -> dict:
     """Run the demo into ``out_dir`` and print what it does; returns the written paths."""
-    from backends import get_backend
-
-    from ..identification import format_identification, identify
+    from ..identification import format_identification, identification_backend, identify
     from ..model import GaitModel
     from ..periodic import periodic_gait
     from ..replay import run_demo_replay
@@ -65,7 +63,7 @@ def run_demo(out_dir: Path) -> dict:
     print(f"\n3. Identification, {DEMO_STARTS} starts (IPOPT): the gains estimated from the "
           "data by least squares, and a copy perturbed around them")
     # capped so the demo stays within minutes; a capped start is reported as such
-    backend = get_backend("ipopt", max_iter=DEMO_MAX_ITERATIONS)
+    backend = identification_backend("ipopt", max_iter=DEMO_MAX_ITERATIONS)
     result = identify(made.trial, backend=backend, starts=DEMO_STARTS, seed=1, model=model,
                       progress=True, workers=2)
     result.trial_file = str(trial_path.resolve())

@@ -25,7 +25,7 @@ def run(args: argparse.Namespace) -> int:
     check_workers(args.workers)
     check_count("--torque-knots", args.torque_knots, 1, 1000)
     trial = load_trial(args.trial)
-    result = identify(trial, backend=args.backend, starts=args.starts, seed=args.seed,
+    result = identify(trial, backend=backend_from_args(args), starts=args.starts, seed=args.seed,
                       workers=args.workers, swing_path=args.swing_path, progress=True,
                       formulation=formulation_from_args(args), starts_from=args.starts_from)
     result.trial_file = str(Path(args.trial).resolve())
@@ -36,6 +36,14 @@ def run(args: argparse.Namespace) -> int:
         print(f"pinid: no start converged; {output} holds every start's status", file=sys.stderr)
         return 1
     return 0
+
+
+def backend_from_args(args: argparse.Namespace):
+    """The identification backend that ``--backend`` and ``--full-solve`` choose."""
+    from ..identification import identification_backend
+
+    return identification_backend(args.backend, acceptable_stop=False if args.full_solve
+                                  else None)
 
 
 def formulation_from_args(args: argparse.Namespace):
@@ -72,6 +80,9 @@ def add_parser(subcommands) -> argparse.ArgumentParser:
     parser.add_argument("--no-contact-constraints", action="store_true",
                         help="drop the contact-phase constraints (the paper's problem); "
                              "without this flag: " + field_help(Formulation, "contact_margin_bw"))
+    parser.add_argument("--full-solve", action="store_true",
+                        help="IPOPT: solve every stage to tol in one solve, without the stop "
+                             "at the acceptable level and the polish from there (slower)")
     parser.add_argument("-o", "--output", required=True, metavar="FILE", help="result JSON")
     parser.set_defaults(func=run)
     return parser

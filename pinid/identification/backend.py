@@ -1,18 +1,20 @@
 """The backend an identification solves its stages and itself with
-(:func:`identification_backend`), and the opt-in early stop with a polish.
+(:func:`identification_backend`): by default IPOPT, stopped at its acceptable level and
+polished from there.
 
 The identification's last stage often crawls: its dual infeasibility stalls near 5e-6 while
 the gains move by hundredths of their standard errors, at IPOPT's smallest barrier parameter,
 until IPOPT's iteration limit. ``acceptable_stop`` ends each solve at IPOPT's acceptable level
-(:data:`ACCEPTABLE_STOP`) and then polishes it to IPOPT's ``tol``, warm-started from there.
+(:data:`ACCEPTABLE_STOP`) and then polishes it to IPOPT's ``tol``, warm-started from there; the
+polish borrows the first solver's derivatives (``backends.ipopt``), so it costs its iterations
+only.
 
-Measured on 10-s synthetic trials, informed start, seed 1 (2 cores shared with a CI run):
-S1's last stage took 3,000 iterations and 1,299 s to end at IPOPT's limit cold, and 203 + 13
-iterations, 222 s, to converge at the polish (``tol`` 1e-8), RMS 0.4426° against 0.4427°. On
-the 0.8-m/s trial the early stop alone stopped before Kp_knee reached its bound (Kd_knee 146 %
-above the truth instead of 56 %: the trial not recovered); the polish took 19 iterations to
-the full solve's answer (Kp_knee on its bound, Kd_knee +55.6 %, RMS 0.4464°). Not yet the
-default: not measured on more trials and starts (``bench/basins.py --acceptable-stop``).
+Measured on 10-s synthetic trials, informed start, seed 1: S1's last stage took 3,000
+iterations to end at IPOPT's limit in one solve, and 203 + 13 iterations to converge with the
+polish (``tol`` 1e-8), RMS 0.4426° against 0.4427°. On the 0.8-m/s trial the early stop alone
+stopped before Kp_knee reached its bound (Kd_knee 146 % above the truth instead of 56 %: the
+trial not recovered); the polish took 19 iterations to the full solve's answer (Kp_knee on its
+bound, Kd_knee +55.6 %, RMS 0.4464°). ``bench/identify.py`` and ``bench/basins.py`` measure it.
 """
 
 from __future__ import annotations
@@ -30,19 +32,23 @@ ACCEPTABLE_STOP = {"acceptable_tol": 1e-4, "acceptable_iter": 15,
 iterations while the objective changes by less than 1e-5 per iteration."""
 
 
-def identification_backend(backend: str | Backend = "ipopt", acceptable_stop: bool = False,
+def identification_backend(backend: str | Backend = "ipopt", acceptable_stop: bool | None = None,
                            **options) -> Backend:
     """The backend an identification solves its stages and itself with.
 
-    A name is built with ``options``. With ``acceptable_stop``, each solve stops at IPOPT's
-    acceptable level (:data:`ACCEPTABLE_STOP`, which ``options`` override) and is then polished
-    to IPOPT's ``tol`` from there, warm-started (:class:`~backends.polish.PolishedBackend`, at
-    most :data:`POLISH_MAX_ITERATIONS` iterations). A :class:`~backends.Backend` object is used
-    as given.
+    A name is built with ``options``. With ``acceptable_stop`` (default: for IPOPT), each
+    solve stops at IPOPT's acceptable level (:data:`ACCEPTABLE_STOP`, which ``options``
+    override) and is then polished to IPOPT's ``tol`` from there, warm-started
+    (:class:`~backends.polish.PolishedBackend`, at most :data:`POLISH_MAX_ITERATIONS`
+    iterations). ``acceptable_stop=False`` solves every stage to ``tol`` in one solve
+    (slower; pinid 0.1's configuration). A :class:`~backends.Backend` object is used as given.
     """
+    named_ipopt = isinstance(backend, str) and backend.strip().lower() == "ipopt"
+    if acceptable_stop is None:
+        acceptable_stop = named_ipopt
     if not acceptable_stop:
         return get_backend(backend, **options)
-    if not (isinstance(backend, str) and backend.strip().lower() == "ipopt"):
+    if not named_ipopt:
         raise ValueError("acceptable_stop is an IPOPT option; pass backend='ipopt'")
     from backends.polish import PolishedBackend
 

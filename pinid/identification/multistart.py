@@ -9,13 +9,14 @@ from typing import Any
 
 import numpy as np
 
-from backends import Backend, get_backend, shared_solvers
+from backends import Backend, shared_solvers
 
 from ..errors import InputError
 from ..gains import GAIN_NAMES, Gains
 from ..model import GaitModel
 from ..swing_path import SwingPath
 from ..trial import Trial
+from .backend import identification_backend
 from .formulation import LEG_ROWS, Formulation
 from .problem import check_trial, resolve_swing_path
 from .result import IdentificationResult, StartResult, fit_metrics
@@ -38,7 +39,7 @@ def solve_start(trial: Trial, model: GaitModel, swing_path: SwingPath, seed: int
     failure."""
     check_trial(trial)
     formulation = formulation or Formulation()
-    solver = get_backend(backend)
+    solver = identification_backend(backend)
     given = initial_gains
     if initial_gains is None:  # the draw identification_problem makes from the same seed
         initial_gains = draw_gains(np.random.default_rng(seed), formulation.gain_bounds)
@@ -166,7 +167,7 @@ def identify(
         raise InputError("workers", f"{workers} is out of range", "1 to 64")
     formulation = formulation or Formulation()
     strategy = strategy or StartStrategy()
-    solver = get_backend(backend)
+    solver = identification_backend(backend)
     if model is None:
         model = GaitModel.from_participant(trial.participant)
     path = resolve_swing_path(swing_path, trial, model)
