@@ -41,10 +41,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from backends import shared_solvers  # noqa: E402
-from backends.base import Backend  # noqa: E402
 from backends.polish import PolishedBackend  # noqa: E402
 from pinid import Participant  # noqa: E402
-from pinid.benchmark import cache_dir, crop_trial, solve_time_split  # noqa: E402
+from pinid.benchmark import TimedBackend, cache_dir, crop_trial  # noqa: E402
 from pinid.gains import GAIN_NAMES  # noqa: E402
 from pinid.identification import (  # noqa: E402
     expected_standard_errors,
@@ -65,23 +64,6 @@ CONFIGS = {
                 lambda: identification_backend("ipopt")),
 }
 STAGES = ("open-loop fit", "fixed gains", "identification")
-
-
-class TimedBackend(Backend):
-    """Forwards to an IPOPT backend ``inner`` with CasADi's timers on and appends each solve's
-    split to ``solves`` (tagged ``tag``)."""
-
-    def __init__(self, inner, solves: list[dict], tag: str = ""):
-        self.inner, self.solves, self.tag = inner, solves, tag
-        self.inner.casadi_options["record_time"] = True
-        self.name = inner.name
-
-    def solve(self, nlp, x0=None, lam_g0=None, lam_x0=None):
-        result = self.inner.solve(nlp, x0, lam_g0, lam_x0)
-        self.solves.append({"iterations": result.iterations, "wall": result.wall_time_s,
-                            **solve_time_split(result), "tag": self.tag,
-                            "status": str(result.stats.get("return_status", result.status))})
-        return result
 
 
 def timed(backend, solves: list[dict]):

@@ -22,9 +22,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from backends.base import Backend  # noqa: E402
 from pinid import Participant  # noqa: E402
-from pinid.benchmark import solve_time_split  # noqa: E402
+from pinid.benchmark import TimedBackend  # noqa: E402
 from pinid.model import GaitModel  # noqa: E402
 from pinid.periodic import periodic_gait  # noqa: E402
 from pinid.synthetic import closed_loop_backend, make_synthetic_trial  # noqa: E402
@@ -35,22 +34,6 @@ CONFIGS = {
     "mx": ("MX graph, knots at the phase changes", False, True),
 }
 """name: (label, ``closed_loop_backend``'s expand, ``torque_knots_at_phase_changes``)."""
-
-
-class TimedBackend(Backend):
-    """``closed_loop_backend``'s IPOPT with CasADi's timers on, summing each solve's split."""
-
-    def __init__(self, expand: bool | None):
-        self.inner = closed_loop_backend("ipopt", expand=expand)
-        self.inner.casadi_options["record_time"] = True
-        self.name = self.inner.name
-        self.split = {"build": 0.0, "evaluations": 0.0, "ipopt": 0.0}
-
-    def solve(self, nlp, x0=None, lam_g0=None, lam_x0=None):
-        result = self.inner.solve(nlp, x0, lam_g0, lam_x0)
-        for part, seconds in solve_time_split(result).items():
-            self.split[part] += seconds
-        return result
 
 
 def main() -> None:
@@ -70,18 +53,21 @@ def main() -> None:
     times = {}
     for name in args.configs:
         label, expand, phase_knots = CONFIGS[name]
-        backend = TimedBackend(expand)
+        solves: list[dict] = []
+        backend = TimedBackend(closed_loop_backend("ipopt", expand=expand), solves)
         start = time.perf_counter()
         made = make_synthetic_trial(model, participant, args.speed, args.duration,
                                     periodic=gait, backend=backend,
                                     torque_knots_at_phase_changes=phase_knots)
         times[name] = time.perf_counter() - start
+        split = {part: sum(solve[part] for solve in solves)
+                 for part in ("build", "evaluations", "ipopt")}
         print(f"{label}: closed loop {times[name]:.1f} s, {made.iterations} iterations, "
               f"{1e3 * times[name] / max(made.iterations, 1):.0f} ms per iteration "
-              f"({made.solve_status}); build {backend.split['build']:.1f} s, evaluations "
-              f"{backend.split['evaluations']:.1f} s, IPOPT (linear solver) "
-              f"{backend.split['ipopt']:.1f} s, pinid's own work (problem, events, noise) "
-              f"{times[name] - sum(backend.split.values()):.1f} s", flush=True)
+              f"({made.solve_status}); build {split['build']:.1f} s, evaluations "
+              f"{split['evaluations']:.1f} s, IPOPT (linear solver) "
+              f"{split['ipopt']:.1f} s, pinid's own work (problem, events, noise) "
+              f"{times[name] - sum(split.values()):.1f} s", flush=True)
     reference = args.configs[0]
     for name in args.configs[1:]:
         print(f"{name} / {reference}: {times[name] / times[reference]:.2f}x")

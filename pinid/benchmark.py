@@ -25,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from backends import Backend
+
 from .anthropometry import Participant
 from .gains import Gains
 from .identification import Formulation, StartStrategy, identification_problem
@@ -99,6 +101,24 @@ def solve_time_split(result) -> dict[str, float]:
     evaluations = sum(v for k, v in result.stats.items() if k.startswith("t_wall_nlp_"))
     return {"build": result.wall_time_s - solve_s, "evaluations": evaluations,
             "ipopt": solve_s - evaluations}
+
+
+class TimedBackend(Backend):
+    """Forwards to an IPOPT backend ``inner`` with CasADi's timers on and appends each solve's
+    iterations, wall time, :func:`solve_time_split` and IPOPT status to ``solves``, tagged
+    ``tag``."""
+
+    def __init__(self, inner, solves: list[dict], tag: str = ""):
+        self.inner, self.solves, self.tag = inner, solves, tag
+        self.inner.casadi_options["record_time"] = True
+        self.name = inner.name
+
+    def solve(self, nlp, x0=None, lam_g0=None, lam_x0=None):
+        result = self.inner.solve(nlp, x0, lam_g0, lam_x0)
+        self.solves.append({"iterations": result.iterations, "wall": result.wall_time_s,
+                            **solve_time_split(result), "tag": self.tag,
+                            "status": str(result.stats.get("return_status", result.status))})
+        return result
 
 
 def crop_trial(trial: Trial, seconds: float) -> Trial:

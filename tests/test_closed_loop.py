@@ -77,11 +77,8 @@ def test_fixed_gains_are_a_parameter_so_starts_share_one_structure():
     from backends.cache import structure_key
     from pinid.gains import Gains
 
-    def problem(gains):
-        return _walking_problem(gains)[0]
-
-    schedule = _walking_problem()[1]
-    soft, stiff = problem(Gains()), problem(Gains(Kp_hip=3000.0, Kd_hip=300.0))
+    soft, schedule = _walking_problem(Gains())
+    stiff = _walking_problem(Gains(Kp_hip=3000.0, Kd_hip=300.0))[0]
     assert structure_key(soft.nlp) == structure_key(stiff.nlp)
     np.testing.assert_array_equal(stiff.nlp.p_value, Gains(Kp_hip=3000.0, Kd_hip=300.0)
                                   .to_array())

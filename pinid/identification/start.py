@@ -111,9 +111,9 @@ def draw_gains(rng: np.random.Generator, bounds: dict) -> Gains:
     return Gains(**{n: float(rng.uniform(*bounds[n])) for n in GAIN_NAMES})
 
 
-def _stage_result(backend, problem: ClosedLoopProblem, iterations: int):
+def _stage_result(backend: Backend, problem: ClosedLoopProblem, iterations: int):
     """Solve ``problem``; (its unpacked solution or None, iterations so far)."""
-    result = identification_backend(backend).solve(problem.nlp)
+    result = backend.solve(problem.nlp)
     usable = result.status.value in ("converged", "iteration_limit")
     return (problem.unpack(result.x) if usable else None), iterations + result.iterations
 
@@ -145,6 +145,7 @@ def staged_start(trial: Trial, smooth: Trial, model: GaitModel, swing_path: Swin
     contact constraints: they make this stage's touchdowns worse, not better. A stage that
     fails leaves the guess as it was.
     """
+    backend = identification_backend(backend)
     q, v, tau = guess
     schedule = phase_schedule(trial.time_s, trial.events)
     open_loop = dataclasses.replace(
