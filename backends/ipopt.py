@@ -14,6 +14,7 @@ from .base import Backend
 from .cache import shared_solvers, structure_key
 from .nlp import NLP
 from .result import Result, Status, bound_violation
+from .separable import derivative_functions
 
 __all__ = ["IpoptBackend"]
 
@@ -38,6 +39,9 @@ class IpoptBackend(Backend):
     ``max_iter``, ``max_cpu_time``, ``linear_solver``, ``hessian_approximation``
     (``"exact"`` or ``"limited-memory"``), ``verbose``, ``expand`` (``None``: expand an MX
     NLP to SX when it can be, else keep it MX; ``True`` insists, ``False`` keeps MX),
+    ``separable`` (default True: when the NLP declares node-separable rows,
+    :attr:`backends.nlp.NLP.separable`, take their derivatives node by node,
+    :func:`backends.separable.derivative_functions`, instead of from the flattened graph),
     ``warm_start`` (use the given multipliers via
     ``warm_start_init_point``; default: whenever multipliers are passed), and
     ``ipopt_options`` / any other keyword, passed to IPOPT verbatim.  ``casadi_options``
@@ -61,6 +65,7 @@ class IpoptBackend(Backend):
         hessian_approximation: str = "exact",
         verbose: bool = False,
         expand: bool | None = None,
+        separable: bool = True,
         warm_start: bool | None = None,
         ipopt_options: dict[str, Any] | None = None,
         casadi_options: dict[str, Any] | None = None,
@@ -92,6 +97,7 @@ class IpoptBackend(Backend):
         self.ipopt_options = opts
         self.verbose = verbose
         self.expand = expand
+        self.separable = bool(separable)
         self.warm_start = warm_start
         self.casadi_options = dict(casadi_options or {})
         self._cache: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -116,7 +122,8 @@ class IpoptBackend(Backend):
                 thread = threading.get_ident()
                 casadi = repr(sorted(self.casadi_options.items(), key=lambda item: item[0]))
                 options = repr(sorted(self.ipopt_options.items()))
-                family = ("ipopt", structure, self.expand, casadi)
+                family = ("ipopt", structure, (self.expand, self._node_derivatives(nlp)),
+                          casadi)
                 sibling = shared_solvers.find(
                     lambda key: key[:4] == family and key[-1] == thread)
                 per_nlp[warm] = shared_solvers.get(
@@ -144,6 +151,10 @@ class IpoptBackend(Backend):
                     opts.setdefault(option, sibling.get_function(function))
             return ca.nlpsol(f"{nlp.name}_ipopt", "ipopt", sibling.oracle(), opts)
         problem = nlp.nlpsol_dict()
+        if self._node_derivatives(nlp):
+            exact = ipopt.get("hessian_approximation", "exact") == "exact"
+            for option, function in derivative_functions(nlp, hessian=exact).items():
+                opts.setdefault(option, function)
         if nlp.symbolic_type is ca.MX and self.expand is not False:
             try:
                 problem = _expanded(nlp)
@@ -151,6 +162,9 @@ class IpoptBackend(Backend):
                 if self.expand:
                     raise
         return ca.nlpsol(f"{nlp.name}_ipopt", "ipopt", problem, opts)
+
+    def _node_derivatives(self, nlp: NLP) -> bool:
+        return self.separable and nlp.separable is not None
 
     # ------------------------------------------------------------------ solve
     def solve(self, nlp, x0=None, lam_g0=None, lam_x0=None) -> Result:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -64,6 +65,10 @@ class NLP:
     residuals: ca.SX | ca.MX | None = None
     stage_sizes: tuple[int, ...] | None = None
     name: str = "nlp"
+    separable: Any = None
+    """A :class:`backends.separable.SeparableRows` whose expression is g's first rows: then
+    backends may take g's derivatives node by node
+    (:func:`backends.separable.derivative_functions`)."""
 
     def __post_init__(self):
         set_ = object.__setattr__
@@ -149,6 +154,11 @@ class NLP:
                     "stage_sizes", f"must be positive and sum to n={n}, got sum {sum(ss)}"
                 )
             set_(self, "stage_sizes", ss)
+        if self.separable is not None:
+            if kind is not ca.MX:
+                raise InvalidNLPError("separable", "needs an MX NLP")
+            if not 0 < self.separable.m <= m:
+                raise InvalidNLPError("separable", f"declares {self.separable.m} rows, g has {m}")
         if not isinstance(self.name, str):
             raise InvalidNLPError("name", "must be a string")
 

@@ -10,8 +10,9 @@ Without ``--trial`` it makes (and caches in ``$PINID_BENCH_CACHE``, default
 reference start is pinid's default first start: the informed gains, seed 1, the three stages
 (open-loop fit, fixed-gain closed loop, identification). Configurations:
 
-- ``full``: every stage solved to IPOPT's ``tol`` in one solve
-  (``identification_backend("ipopt", acceptable_stop=False)``, ``pinid identify --full-solve``);
+- ``full``: pinid 0.1's configuration: every stage solved to IPOPT's ``tol`` in one solve
+  (``identification_backend("ipopt", acceptable_stop=False, separable=False)``), the
+  derivatives generated from the flattened graph;
 - ``default``: ``identification_backend("ipopt")``, each solve stopped at IPOPT's acceptable
   level (:data:`pinid.identification.ACCEPTABLE_STOP`), then polished to ``tol`` warm-started
   from there.
@@ -58,8 +59,8 @@ from pinid.synthetic import make_synthetic_trial  # noqa: E402
 from pinid.trial import load_trial, save_trial  # noqa: E402
 
 CONFIGS = {
-    "full": ("every stage to IPOPT's tol in one solve (--full-solve)",
-             lambda: identification_backend("ipopt", acceptable_stop=False)),
+    "full": ("every stage to IPOPT's tol in one solve, derivatives of the flat graph",
+             lambda: identification_backend("ipopt", acceptable_stop=False, separable=False)),
     "default": ("IPOPT's acceptable level, then polished to tol (default)",
                 lambda: identification_backend("ipopt")),
 }

@@ -1,10 +1,11 @@
-"""Synthesis cost: the closed-loop solve of ``pinid synth`` as pinid makes it (expanded SX
-graph, torque knots every 0.1 s and at the phase changes) against the same without the knots at
-the phase changes (pinid before they became the default) and on the MX graph, measured in one
-run from the same periodic gait.
+"""Synthesis cost: the closed-loop solve of ``pinid synth`` as pinid makes it (the dynamics'
+derivatives node by node, :mod:`backends.separable`; torque knots every 0.1 s and at the phase
+changes) against the same with the derivatives of the flattened SX graph (``flat``), against
+pinid 0.1's configuration (flat derivatives, no knots at the phase changes: ``v0.1``), without
+the phase knots only, and on the MX graph, measured in one run from the same periodic gait.
 
     python bench/synth.py [--duration 4] [--height 1.80 --mass 75 --speed 1.2]
-        [--configs default no-phase-knots mx]
+        [--configs v0.1 default flat no-phase-knots mx]
 
 Printed per configuration: the closed loop's wall time (solver build included), IPOPT iterations,
 time per iteration and status, its split into building the solver (expanding the graph, generating
@@ -29,11 +30,17 @@ from pinid.periodic import periodic_gait  # noqa: E402
 from pinid.synthetic import closed_loop_backend, make_synthetic_trial  # noqa: E402
 
 CONFIGS = {
-    "default": ("SX graph, knots at the phase changes (default)", None, True),
-    "no-phase-knots": ("SX graph, no knots at the phase changes", None, False),
-    "mx": ("MX graph, knots at the phase changes", False, True),
+    "default": ("node derivatives, knots at the phase changes (default)",
+                {}, True),
+    "flat": ("derivatives of the flat SX graph, knots at the phase changes",
+             {"separable": False}, True),
+    "v0.1": ("pinid 0.1: derivatives of the flat SX graph, no knots at the phase changes",
+             {"separable": False}, False),
+    "no-phase-knots": ("node derivatives, no knots at the phase changes", {}, False),
+    "mx": ("MX graph throughout, knots at the phase changes",
+           {"separable": False, "expand": False}, True),
 }
-"""name: (label, ``closed_loop_backend``'s expand, ``torque_knots_at_phase_changes``)."""
+"""name: (label, ``closed_loop_backend``'s options, ``torque_knots_at_phase_changes``)."""
 
 
 def main() -> None:
@@ -52,9 +59,9 @@ def main() -> None:
     print(f"periodic gait: {time.perf_counter() - start:.1f} s")
     times = {}
     for name in args.configs:
-        label, expand, phase_knots = CONFIGS[name]
+        label, options, phase_knots = CONFIGS[name]
         solves: list[dict] = []
-        backend = TimedBackend(closed_loop_backend("ipopt", expand=expand), solves)
+        backend = TimedBackend(closed_loop_backend("ipopt", **options), solves)
         start = time.perf_counter()
         made = make_synthetic_trial(model, participant, args.speed, args.duration,
                                     periodic=gait, backend=backend,

@@ -14,11 +14,13 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+from scipy import sparse
 from scipy.sparse import csc_matrix
 
 from backends import NLP
+from backends.separable import NodeGroup, SeparableRows
 
-from .collocation import LeastSquares, ResidualTerm, Variables, backward_euler_defects
+from .collocation import LeastSquares, ResidualTerm, Variables, node_defect_function
 from .controller import SwingController
 from .conventions import GRAVITY_MPS2
 from .errors import InputError
@@ -152,13 +154,8 @@ def _swing_pd_torques(schedule: PhaseSchedule, controller: SwingController, q, v
         start = schedule.start[side]
         progress, left = schedule.progress[side], schedule.time_left_s[side]
         previous = np.maximum(np.arange(nodes) - 1, 0)
-        # Swing duration T of each node's swing, and the swing phase one node earlier (h / T
-        # before).
-        duration = np.zeros(nodes)
-        for swing in schedule.swings:
-            if swing.side == side:
-                duration[swing.start + 1:swing.end + 1] = (swing.end - swing.start) * h
-        step = np.where(swinging, h / np.where(duration > 0, duration, 1.0), 0.0)
+        # The swing phase one node earlier: h / T before.
+        step = np.where(swinging, h / _swing_duration_s(schedule, side, h), 0.0)
         reference = _reference_function(controller, side).map(nodes, "serial")
         q_start = q[:, start.tolist()]
         now = reference(q, v, q_start, ca.DM(progress).T, ca.DM(left).T, p1, p2)
@@ -177,22 +174,113 @@ def _swing_pd_torques(schedule: PhaseSchedule, controller: SwingController, q, v
     return ca.vertcat(*pd), ca.vertcat(*references)
 
 
-def _contact_rows(model: GaitModel, schedule: PhaseSchedule, q, v, belt,
-                  margin_bw: float, threshold_bw: float):
-    """(rows, lower, upper): each leg's vertical load (body weights) at least ``margin_bw``
-    above ``threshold_bw`` at the schedule's contact nodes and as far below it elsewhere."""
-    nodes = schedule.nodes
-    weight = model.mass_kg * GRAVITY_MPS2
-    forces = model.contact_forces.map(nodes, "serial")(q, v, belt)  # 2 × 4N, node-major
-    vertical = ca.reshape(forces[1, :], 4, nodes) / weight
-    g, lbg, ubg = [], [], []
-    for side, (heel, toe) in (("r", (0, 1)), ("l", (2, 3))):
-        load = (vertical[heel, :] + vertical[toe, :]).T
+def _contact_bounds(schedule: PhaseSchedule, margin_bw: float, threshold_bw: float):
+    """(lower, upper) of each leg's vertical load (body weights; right's N rows, then left's):
+    at least ``margin_bw`` above ``threshold_bw`` at the schedule's contact nodes and as far
+    below it elsewhere."""
+    lbg, ubg = [], []
+    for side in ("r", "l"):
         on = schedule.contact[side]
-        g.append(load)
         lbg.append(np.where(on, threshold_bw + margin_bw, -np.inf))
         ubg.append(np.where(on, np.inf, threshold_bw - margin_bw))
-    return g, lbg, ubg
+    return lbg, ubg
+
+
+def _node_function(model: GaitModel, controller: SwingController, sides: tuple[str, ...],
+                   with_loads: bool, h: float) -> ca.Function:
+    """One node k ≥ 1 of the closed loop: z = (q_{k−1}, v_{k−1}, q_k, v_k, τ_open,k, then for
+    each swinging side its toe-off configuration, then the six gains if any side swings),
+    d = (belt speed, then per swinging side: phase, time left, phase step h / T) → the 18
+    backward-Euler defects of the interval ending at k (Eq. 6's torques), then the two legs'
+    vertical loads at k (body weights) if ``with_loads``."""
+    q0, v0, q1, v1 = (ca.SX.sym(n, NQ) for n in ("q0", "v0", "q1", "v1"))
+    tau_open = ca.SX.sym("tau_open", NU)
+    starts = [ca.SX.sym(f"q_start_{side}", NQ) for side in sides]
+    gains = ca.SX.sym("gains", NU if sides else 0)
+    belt = ca.SX.sym("belt")
+    timing = [ca.SX.sym(f"timing_{side}", 3) for side in sides]
+    pd = [ca.SX(0)] * NU
+    for side, q_start, times in zip(sides, starts, timing, strict=True):
+        phase, left, step = times[0], times[1], times[2]
+        p1, p2, kp_hip, kd_hip, kp_knee, kd_knee = (gains[i] for i in range(NU))
+        reference = _reference_function(controller, side)
+        now = reference(q1, v1, q_start, phase, left, p1, p2)
+        before = reference(q0, v0, q_start, phase - step, left + h, p1, p2)
+        rate = (now - before) / h
+        hip_row, knee_row = (0, 1) if side == "r" else (3, 4)
+        hip, knee = 3 + hip_row, 3 + knee_row
+        pd[hip_row] = kp_hip * (now[0] - q1[hip]) + kd_hip * (rate[0] - v1[hip])
+        pd[knee_row] = kp_knee * (now[1] - q1[knee]) + kd_knee * (rate[1] - v1[knee])
+    tau = tau_open + ca.vertcat(*pd)
+    outputs = [node_defect_function(model)(q0, v0, q1, v1, tau, belt, h)]
+    if with_loads:
+        outputs.append(_vertical_loads(model, q1, v1, belt))
+    z = ca.vertcat(q0, v0, q1, v1, tau_open, *starts, gains)
+    d = ca.vertcat(belt, *timing)
+    return ca.Function(f"closed_loop_node_{''.join(sides) or 'open'}", [z, d],
+                       [ca.vertcat(*outputs)])
+
+
+def _vertical_loads(model: GaitModel, q, v, belt):
+    """(right, left) vertical contact load (body weights): heel plus toe."""
+    forces = model.contact_forces(q, v, belt)
+    weight = model.mass_kg * GRAVITY_MPS2
+    return ca.vertcat(forces[1, 0] + forces[1, 1], forces[1, 2] + forces[1, 3]) / weight
+
+
+def _separable_rows(model: GaitModel, controller: SwingController, schedule: PhaseSchedule,
+                    q, v, tau_open, gain_vector, belt_speed: np.ndarray, h: float,
+                    with_loads: bool) -> SeparableRows:
+    """The dynamics (18 (N − 1) rows, interval by interval) and, ``with_loads``, each leg's
+    vertical load at every node (N rows right, then N left), as node functions: one per
+    combination of swinging sides (:func:`_node_function`), one for the loads at node 0."""
+    nodes = schedule.nodes
+    belt_speed = np.asarray(belt_speed, float).ravel()
+    per_node = 18 + 2 * with_loads
+    dynamics_rows = 18 * (nodes - 1)
+    groups, targets = [], []
+    sides_at = [tuple(side for side in ("r", "l") if schedule.swinging[side][k])
+                for k in range(nodes)]
+    for sides in sorted(set(sides_at[1:])):
+        at = np.array([k for k in range(1, nodes) if sides_at[k] == sides])
+        columns = at.tolist()
+        before = (at - 1).tolist()
+        inputs = [q[:, before], v[:, before], q[:, columns], v[:, columns], tau_open[:, columns]]
+        inputs += [q[:, schedule.start[side][at].tolist()] for side in sides]
+        data = [belt_speed[at][None, :]]
+        for side in sides:
+            data.append(np.vstack([schedule.progress[side][at], schedule.time_left_s[side][at],
+                                   np.full(len(at), h) / _swing_duration_s(schedule, side, h)[at]]))
+        if sides:
+            inputs.append(ca.repmat(gain_vector, 1, len(at)))
+        groups.append(NodeGroup(_node_function(model, controller, sides, with_loads, h),
+                                ca.vertcat(*inputs), np.vstack(data)))
+        row = np.arange(18)[None, :] + 18 * (at[:, None] - 1)
+        if with_loads:
+            loads = dynamics_rows + np.array([0, nodes])[None, :] + at[:, None]
+            row = np.hstack([row, loads])
+        targets.append(row.ravel())
+    if with_loads:
+        q_sx, v_sx, belt_sx = ca.SX.sym("q", NQ), ca.SX.sym("v", NQ), ca.SX.sym("belt")
+        first = ca.Function("contact_loads", [ca.vertcat(q_sx, v_sx), belt_sx],
+                            [_vertical_loads(model, q_sx, v_sx, belt_sx)])
+        groups.append(NodeGroup(first, ca.vertcat(q[:, 0], v[:, 0]), belt_speed[:1, None]))
+        targets.append(dynamics_rows + np.array([0, nodes]))
+    target = np.concatenate(targets)
+    rows = dynamics_rows + 2 * nodes * with_loads
+    row_map = sparse.csc_matrix((np.ones(len(target)), (target, np.arange(len(target)))),
+                                shape=(rows, len(target)))
+    assert per_node * (nodes - 1) + 2 * with_loads == len(target) == rows
+    return SeparableRows(groups, row_map)
+
+
+def _swing_duration_s(schedule: PhaseSchedule, side: str, h: float) -> np.ndarray:
+    """Duration T (s) of each node's swing on ``side`` (1 outside its swings)."""
+    duration = np.ones(schedule.nodes)
+    for swing in schedule.swings:
+        if swing.side == side:
+            duration[swing.start + 1:swing.end + 1] = (swing.end - swing.start) * h
+    return duration
 
 
 def build_closed_loop_problem(
@@ -268,20 +356,21 @@ def build_closed_loop_problem(
     gain_vector = blocks["gains"] if free else gain_parameter
     pd, reference_rows = _swing_pd_torques(schedule, controller, q, v, gain_vector, h)
     tau = tau_open + pd
-    belt = ca.DM(np.asarray(belt_speed_mps, float)).T
-    defects = backward_euler_defects(model, q, v, tau, belt, h)
     blocks = {**blocks, "tau": tau, "gains": gain_vector}
     value = objective(blocks)
     least_squares = LeastSquares.of(value) if isinstance(value, list | tuple) else None
     f = least_squares.f if least_squares is not None else value
-    g, lbg, ubg = [defects], [np.zeros(defects.shape[0])], [np.zeros(defects.shape[0])]
-    if contact_margin_bw is not None:
-        rows, lower, upper = _contact_rows(model, schedule, q, v, belt, contact_margin_bw,
-                                           contact_threshold_bw)
-        g, lbg, ubg = g + rows, lbg + lower, ubg + upper
+    with_loads = contact_margin_bw is not None
+    separable = _separable_rows(model, controller, schedule, q, v, tau_open, gain_vector,
+                                belt_speed_mps, h, with_loads)
+    dynamics = 18 * (nodes - 1)
+    g, lbg, ubg = [separable.expression()], [np.zeros(dynamics)], [np.zeros(dynamics)]
+    if with_loads:
+        lower, upper = _contact_bounds(schedule, contact_margin_bw, contact_threshold_bw)
+        lbg, ubg = lbg + lower, ubg + upper
     parameters = {} if free else {"p": gain_parameter, "p_value": gains.to_array()}
     nlp = NLP(x=x, f=f, g=ca.vertcat(*g), lbx=lbx, ubx=ubx, x0=x0, lbg=np.concatenate(lbg),
-              ubg=np.concatenate(ubg), name="closed_loop",
+              ubg=np.concatenate(ubg), name="closed_loop", separable=separable,
               residuals=least_squares.residuals if least_squares is not None else None,
               **parameters)
 

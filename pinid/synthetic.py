@@ -175,19 +175,20 @@ def _synthetic_objective(schedule, target: ca.DM, settings: SyntheticSettings):
     return objective
 
 
-def closed_loop_backend(backend: str | Backend = "ipopt", expand: bool | None = None) -> Backend:
+def closed_loop_backend(backend: str | Backend = "ipopt", **options) -> Backend:
     """The backend of the synthesis's closed-loop solve (a Backend object is used as given),
     asked for a scaled dynamics violation of 1e-10
     (rows are scaled by body weight: ≈ 1e-7 N, so the stored motion satisfies the dynamics
-    to well below 1e-6 N m at every node).
+    to well below 1e-6 N m at every node). ``options`` go to the backend.
 
-    IPOPT solves on the expanded SX graph (``expand=None``, the backend's default): the same
-    iterations cost 2.2× as much on the MX graph (``expand=False``; ``bench/synth.py
+    IPOPT takes the dynamics' derivatives node by node (``separable=True``, its default;
+    :mod:`backends.separable`) and the rest on the expanded SX graph (``expand=None``): the
+    same iterations cost 2.2× as much on the MX graph (``expand=False``; ``bench/synth.py
     --duration 4``: 37.1 s against 16.8 s).
     """
     if not isinstance(backend, str):
         return backend
-    return get_backend(backend, constr_viol_tol=1e-10, expand=expand)
+    return get_backend(backend, **{"constr_viol_tol": 1e-10, **options})
 
 
 def _solve_with_settled_phases(model, time_s, belt, schedule, path, target, guess, settings,

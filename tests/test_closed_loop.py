@@ -112,3 +112,51 @@ def test_held_gains_keep_the_identification_structure_and_their_start():
     moved = held.unpack(result.x)
     np.testing.assert_allclose(moved["gains"], start.to_array(), rtol=1e-12)
     assert np.abs(result.x[others] - held.nlp.x0[others]).max() > 1e-6
+
+
+@pytest.mark.parametrize("free_gains", [True, False])
+def test_node_rows_equal_the_transcription_of_the_whole_grid(free_gains):
+    """The closed loop's g, built node by node (pinid.closed_loop._separable_rows), equals
+    backward-Euler defects of the whole grid driven by the unpacked total torques, and the
+    legs' vertical loads from the contact model, at a point away from the guess."""
+    from pinid import Participant
+    from pinid.closed_loop import build_closed_loop_problem
+    from pinid.collocation import backward_euler_defects
+    from pinid.conventions import GRAVITY_MPS2
+    from pinid.gains import Gains
+    from pinid.model import GaitModel
+    from pinid.phases import phase_schedule
+    from pinid.swing_path import default_swing_path
+    from pinid.trial import GaitEvents
+
+    model = GaitModel.from_participant(Participant(1.70, 62.0, "F1", "female"))
+    time_s = np.arange(0.0, 1.6 + 1e-9, 0.02)
+    events = {"r": GaitEvents(np.array([0.7]), np.array([0.3])),
+              "l": GaitEvents(np.array([1.25]), np.array([0.85]))}
+    phase = 2 * np.pi * time_s / 1.1
+    q = np.zeros((9, len(time_s)))
+    q[1], q[3], q[4] = 0.9, 0.15 + 0.35 * np.sin(phase), 0.5 + 0.2 * np.sin(phase)
+    q[6], q[7] = 0.15 - 0.35 * np.sin(phase), 0.5 - 0.2 * np.sin(phase)
+    v = np.gradient(q, time_s, axis=1)
+    belt = 1.1 + 0.1 * np.sin(time_s)
+    schedule = phase_schedule(time_s, events)
+    gains = None if free_gains else Gains(Kp_hip=1500.0, Kd_hip=150.0)
+    built = build_closed_loop_problem(
+        model, time_s, belt, schedule, default_swing_path(),
+        lambda blocks: ca.sumsqr(blocks["q"] - q), q, v, gains=gains,
+        gain_guess=Gains(P1=1.3, P2=0.4, Kp_knee=900.0), contact_margin_bw=0.02,
+        torque_knot_interval=5)
+    x = built.nlp.x0 + 0.01 * np.random.default_rng(4).standard_normal(built.nlp.n)
+    p = built.nlp.p_or_empty()
+    g = np.array(ca.Function("g", [built.nlp.x] + ([built.nlp.p] if p.size else []),
+                             [built.nlp.g])(x, *([p] if p.size else []))).ravel()
+    values = built.unpack(x)
+    defects = np.array(backward_euler_defects(model, ca.DM(values["q"]), ca.DM(values["v"]),
+                                              ca.DM(values["tau_total"]), ca.DM(belt).T,
+                                              0.02)).ravel()
+    forces = np.array(model.contact_forces.map(len(time_s))(values["q"], values["v"],
+                                                            belt[None, :]))
+    vertical = forces[1].reshape(len(time_s), 4).T / (model.mass_kg * GRAVITY_MPS2)
+    loads = np.concatenate([vertical[0] + vertical[1], vertical[2] + vertical[3]])
+    assert np.abs(defects).max() > 1.0  # away from a solution: the rows are not all ~0
+    np.testing.assert_allclose(g, np.concatenate([defects, loads]), rtol=1e-9, atol=1e-9)
