@@ -41,7 +41,10 @@ class IpoptBackend(Backend):
     NLP to SX when it can be, else keep it MX; ``True`` insists, ``False`` keeps MX),
     ``separable`` (default True: when the NLP declares node-separable rows,
     :attr:`backends.nlp.NLP.separable`, take their derivatives node by node,
-    :func:`backends.separable.derivative_functions`, instead of from the flattened graph),
+    :func:`backends.separable.derivative_functions`, instead of from the flattened graph; f
+    and g are then evaluated on the MX graph unless ``expand=True``),
+    ``compile_nodes`` (those node derivatives as compiled C: ``"auto"``, the default, for
+    NLPs of :data:`backends.separable.COMPILE_FROM_NODES` nodes or more; True; False),
     ``warm_start`` (use the given multipliers via
     ``warm_start_init_point``; default: whenever multipliers are passed), and
     ``ipopt_options`` / any other keyword, passed to IPOPT verbatim.  ``casadi_options``
@@ -66,6 +69,7 @@ class IpoptBackend(Backend):
         verbose: bool = False,
         expand: bool | None = None,
         separable: bool = True,
+        compile_nodes: bool | str = "auto",
         warm_start: bool | None = None,
         ipopt_options: dict[str, Any] | None = None,
         casadi_options: dict[str, Any] | None = None,
@@ -98,6 +102,9 @@ class IpoptBackend(Backend):
         self.verbose = verbose
         self.expand = expand
         self.separable = bool(separable)
+        if compile_nodes not in (True, False, "auto"):
+            raise ValueError(f"compile_nodes must be True, False or 'auto', got {compile_nodes!r}")
+        self.compile_nodes = compile_nodes
         self.warm_start = warm_start
         self.casadi_options = dict(casadi_options or {})
         self._cache: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -122,8 +129,8 @@ class IpoptBackend(Backend):
                 thread = threading.get_ident()
                 casadi = repr(sorted(self.casadi_options.items(), key=lambda item: item[0]))
                 options = repr(sorted(self.ipopt_options.items()))
-                family = ("ipopt", structure, (self.expand, self._node_derivatives(nlp)),
-                          casadi)
+                derivatives = (self.expand, self._node_derivatives(nlp), self.compile_nodes)
+                family = ("ipopt", structure, derivatives, casadi)
                 sibling = shared_solvers.find(
                     lambda key: key[:4] == family and key[-1] == thread)
                 per_nlp[warm] = shared_solvers.get(
@@ -151,11 +158,15 @@ class IpoptBackend(Backend):
                     opts.setdefault(option, sibling.get_function(function))
             return ca.nlpsol(f"{nlp.name}_ipopt", "ipopt", sibling.oracle(), opts)
         problem = nlp.nlpsol_dict()
-        if self._node_derivatives(nlp):
+        node_derivatives = self._node_derivatives(nlp)
+        if node_derivatives:
             exact = ipopt.get("hessian_approximation", "exact") == "exact"
-            for option, function in derivative_functions(nlp, hessian=exact).items():
+            for option, function in derivative_functions(nlp, exact, self.compile_nodes).items():
                 opts.setdefault(option, function)
-        if nlp.symbolic_type is ca.MX and self.expand is not False:
+        # With node derivatives only f and g come from the oracle: expanding it (3 s for a
+        # 10-s gait NLP) would not pay, so it is expanded only on request.
+        expand = self.expand if node_derivatives else self.expand is not False
+        if nlp.symbolic_type is ca.MX and expand:
             try:
                 problem = _expanded(nlp)
             except RuntimeError:  # e.g. an external or callback node: keep the MX graph

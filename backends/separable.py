@@ -30,6 +30,8 @@ import casadi as ca
 import numpy as np
 from scipy import sparse
 
+from .compiled import compiled
+
 __all__ = ["NodeGroup", "SeparableRows", "derivative_functions"]
 
 
@@ -85,6 +87,11 @@ class SeparableRows:
     @property
     def m(self) -> int:
         return int(self.row_map.shape[0])
+
+    @property
+    def nodes(self) -> int:
+        """Nodes of all groups."""
+        return sum(group.nodes for group in self.groups)
 
     def expression(self) -> ca.MX:
         """The rows as an MX column (use it as the first rows of the NLP's g)."""
@@ -154,9 +161,21 @@ def _scatter(left: sparse.csc_matrix, right: sparse.csr_matrix, rows: np.ndarray
     return pattern, scatter
 
 
-def derivative_functions(nlp, hessian: bool = True) -> dict[str, ca.Function]:
+COMPILE_FROM_NODES = 300
+"""``compile="auto"`` compiles the node derivatives when the groups have this many nodes in all
+(a 6-s trial at 50 Hz has 301): compiling takes seconds per function, which small problems do
+not win back."""
+
+
+def derivative_functions(nlp, hessian: bool = True,
+                         compile: bool | str = "auto") -> dict[str, ca.Function]:
     """``nlpsol`` options ``grad_f``, ``jac_g`` (and ``hess_lag`` if ``hessian``) for an NLP
-    whose first rows are ``nlp.separable``; the rest of g and f are differentiated flat."""
+    whose first rows are ``nlp.separable``; the rest of g and f are differentiated flat.
+
+    ``compile``: the node Jacobians and Hessians as compiled C (:func:`backends.compiled.compiled`,
+    cached on disk); ``"auto"``: when the groups have :data:`COMPILE_FROM_NODES` nodes or more."""
+    if compile not in (True, False, "auto"):
+        raise ValueError(f"compile must be True, False or 'auto', got {compile!r}")
     rows: SeparableRows = nlp.separable
     x, p = nlp.x, nlp.p
     m = rows.m
@@ -191,9 +210,13 @@ def derivative_functions(nlp, hessian: bool = True) -> dict[str, ca.Function]:
         jac = ca.jacobian(out, z)
         mu = ca.SX.sym("mu", n_out)
         hess = ca.triu(ca.hessian(ca.dot(mu, out), z)[0])
-        jac_nodes.append(ca.Function("node_jacobian", [z, d], [ca.vertcat(*jac.nonzeros())]))
-        hess_nodes.append(ca.Function("node_hessian", [z, d, mu],
-                                      [ca.vertcat(*hess.nonzeros())]))
+        node_jac = ca.Function("node_jacobian", [z, d], [ca.vertcat(*jac.nonzeros())])
+        node_hess = ca.Function("node_hessian", [z, d, mu], [ca.vertcat(*hess.nonzeros())])
+        if compile is True or (compile == "auto" and rows.nodes >= COMPILE_FROM_NODES):
+            node_jac = compiled(node_jac)
+            node_hess = compiled(node_hess) if hessian else node_hess
+        jac_nodes.append(node_jac)
+        hess_nodes.append(node_hess)
         node = np.arange(K)
         jr, jc = jac.sparsity().get_triplet()
         jac_rows.append((out_offset + node[:, None] * n_out + np.asarray(jr, int)).ravel())

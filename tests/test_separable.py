@@ -6,6 +6,7 @@ import pytest
 from scipy import sparse
 
 from backends import NLP, IpoptBackend
+from backends.compiled import compiled, compiler
 from backends.separable import NodeGroup, SeparableRows, derivative_functions
 
 
@@ -41,10 +42,15 @@ def _pendulum_nlp(nodes: int = 12, with_parameter: bool = True, shuffled: bool =
                p=p, p_value=np.array([0.2]) if with_parameter else None, separable=rows)
 
 
-@pytest.mark.parametrize("with_parameter", [True, False])
-def test_node_derivatives_equal_the_flat_graphs(with_parameter):
+@pytest.mark.parametrize(("with_parameter", "compile"), [(True, False), (False, False),
+                                                         (True, True)])
+def test_node_derivatives_equal_the_flat_graphs(with_parameter, compile, tmp_path, monkeypatch):
+    monkeypatch.setenv("BACKENDS_CACHE_DIR", str(tmp_path))
+    if compile and compiler() is None:
+        pytest.skip("no C compiler")
     nlp = _pendulum_nlp(with_parameter=with_parameter)
-    ours = derivative_functions(nlp)
+    ours = derivative_functions(nlp, compile=compile)
+    assert len(list(tmp_path.glob("*.so"))) == (2 if compile else 0)
     reference = ca.nlpsol("reference", "ipopt", nlp.nlpsol_dict(),
                           {"ipopt": {"print_level": 0}, "print_time": False})
     rng = np.random.default_rng(2)
@@ -83,3 +89,19 @@ def test_inputs_that_are_not_affine_are_refused():
               x0=np.zeros(4), lbg=np.zeros(2), ubg=np.zeros(2), separable=rows)
     with pytest.raises(ValueError, match="affine"):
         derivative_functions(nlp)
+
+
+def test_a_compiled_function_is_cached_and_falls_back_without_a_compiler(tmp_path, monkeypatch):
+    monkeypatch.setenv("BACKENDS_CACHE_DIR", str(tmp_path))
+    x = ca.SX.sym("x", 3)
+    function = ca.Function("f", [x], [ca.vertcat(ca.sin(x[0]) * x[1], x[2] ** 3)])
+    if compiler() is not None:
+        fast = compiled(function)
+        libraries = list(tmp_path.glob("*.so"))
+        assert len(libraries) == 1 and not fast.is_a("SXFunction")
+        np.testing.assert_allclose(np.array(fast([0.3, 2.0, -1.5])),
+                                   np.array(function([0.3, 2.0, -1.5])), rtol=1e-14)
+        again = compiled(function)  # from the cache: no second library, no temporary left
+        assert list(tmp_path.iterdir()) == libraries and not again.is_a("SXFunction")
+    monkeypatch.setattr("backends.compiled.compiler", lambda: None)
+    assert compiled(function) is function
