@@ -20,11 +20,12 @@ import shutil
 import subprocess
 import tempfile
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import casadi as ca
 
-__all__ = ["cache_dir", "compiled", "compiler"]
+__all__ = ["cache_dir", "compiled", "compiled_all", "compiler"]
 
 COMPILE_FLAGS = ("-O1", "-shared", "-fPIC")
 
@@ -49,30 +50,53 @@ def compiler() -> str | None:
 def compiled(function: ca.Function) -> ca.Function:
     """``function`` (an SX Function) as compiled C, from the disk cache or compiled now; the
     function itself if there is no compiler or compiling fails (with a warning)."""
+    return compiled_all([function])[0]
+
+
+def compiled_all(functions: list[ca.Function]) -> list[ca.Function]:
+    """:func:`compiled` of each; the compilers run side by side (one per core). CasADi is
+    called from this thread only (generating the C and loading the libraries)."""
     cc = compiler()
     if cc is None:
-        return function
-    digest = hashlib.sha256(function.serialize().encode())
-    digest.update(f"{ca.__version__} {cc} {' '.join(COMPILE_FLAGS)}".encode())
-    name = f"node_{digest.hexdigest()[:24]}"
+        return list(functions)
     folder = cache_dir()
-    library = folder / f"{name}.so"
-    if not library.exists():
-        inputs = function.sx_in()
-        renamed = ca.Function(name, inputs, function.call(inputs))
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-            with tempfile.TemporaryDirectory(dir=folder) as work:
+    jobs, results = [], list(functions)
+    with tempfile.TemporaryDirectory() as work:
+        for index, function in enumerate(functions):
+            digest = hashlib.sha256(function.serialize().encode())
+            digest.update(f"{ca.__version__} {cc} {' '.join(COMPILE_FLAGS)}".encode())
+            name = f"node_{digest.hexdigest()[:24]}"
+            library = folder / f"{name}.so"
+            if not library.exists():
+                inputs = function.sx_in()
                 generator = ca.CodeGenerator(f"{name}.c")
-                generator.add(renamed)
-                source = generator.generate(work + os.sep)
-                partial = Path(work) / f"{name}.so"
-                subprocess.run([cc, *COMPILE_FLAGS, source, "-o", str(partial), "-lm"],
-                               check=True, capture_output=True, text=True)
-                os.replace(partial, library)
-        except (OSError, subprocess.CalledProcessError) as exc:
-            detail = getattr(exc, "stderr", "") or exc
+                generator.add(ca.Function(name, inputs, function.call(inputs)))
+                jobs.append((index, generator.generate(work + os.sep), library))
+            results[index] = (name, library)
+        with ThreadPoolExecutor(max(1, min(len(jobs), os.cpu_count() or 1))) as pool:
+            failures = dict(pool.map(lambda job: (job[0], _compile(cc, job[1], job[2])), jobs))
+    for index, function in enumerate(functions):
+        if failures.get(index):
             warnings.warn(f"compiling {function.name()} failed, evaluating it interpreted: "
-                          f"{detail}", RuntimeWarning, stacklevel=2)
-            return function
-    return ca.external(name, str(library))
+                          f"{failures[index]}", RuntimeWarning, stacklevel=3)
+            results[index] = function
+        else:
+            name, library = results[index]
+            results[index] = ca.external(name, str(library))
+    return results
+
+
+def _compile(cc: str, source: str, library: Path) -> str | None:
+    """Compile ``source`` into ``library`` (a temporary name, then renamed); the error, or None."""
+    try:
+        library.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=library.parent) as work:
+            partial = Path(work) / library.name
+            subprocess.run([cc, *COMPILE_FLAGS, source, "-o", str(partial), "-lm"],
+                           check=True, capture_output=True, text=True)
+            os.replace(partial, library)
+    except subprocess.CalledProcessError as exc:
+        return exc.stderr.strip() or str(exc)
+    except OSError as exc:
+        return str(exc)
+    return None

@@ -30,7 +30,7 @@ import casadi as ca
 import numpy as np
 from scipy import sparse
 
-from .compiled import compiled
+from .compiled import compiled_all
 
 __all__ = ["NodeGroup", "SeparableRows", "derivative_functions"]
 
@@ -165,6 +165,8 @@ COMPILE_FROM_NODES = 300
 """``compile="auto"`` compiles the node derivatives when the groups have this many nodes in all
 (a 6-s trial at 50 Hz has 301): compiling takes seconds per function, which small problems do
 not win back."""
+COMPILE_GROUP_NODES = 20
+"""With ``compile="auto"``, groups of fewer nodes stay interpreted."""
 
 
 def derivative_functions(nlp, hessian: bool = True,
@@ -212,9 +214,6 @@ def derivative_functions(nlp, hessian: bool = True,
         hess = ca.triu(ca.hessian(ca.dot(mu, out), z)[0])
         node_jac = ca.Function("node_jacobian", [z, d], [ca.vertcat(*jac.nonzeros())])
         node_hess = ca.Function("node_hessian", [z, d, mu], [ca.vertcat(*hess.nonzeros())])
-        if compile is True or (compile == "auto" and rows.nodes >= COMPILE_FROM_NODES):
-            node_jac = compiled(node_jac)
-            node_hess = compiled(node_hess) if hessian else node_hess
         jac_nodes.append(node_jac)
         hess_nodes.append(node_hess)
         node = np.arange(K)
@@ -232,6 +231,18 @@ def derivative_functions(nlp, hessian: bool = True,
         value_offset += len(hr) * K
         out_offset += n_out * K
         in_offset += n_z * K
+
+    if compile is True or (compile == "auto" and rows.nodes >= COMPILE_FROM_NODES):
+        # Groups of a few nodes (a boundary node) are not worth a compiler run.
+        chosen = [i for i, group in enumerate(rows.groups)
+                  if compile is True or group.nodes >= COMPILE_GROUP_NODES]
+        functions = [jac_nodes[i] for i in chosen] + ([hess_nodes[i] for i in chosen]
+                                                      if hessian else [])
+        fast = iter(compiled_all(functions))
+        for i in chosen:
+            jac_nodes[i] = next(fast)
+        for i in chosen if hessian else ():
+            hess_nodes[i] = next(fast)
 
     s_x_all = sparse.vstack(selections, format="csr")
     jac_pattern, jac_scatter = _scatter(rows.row_map, s_x_all, np.concatenate(jac_rows),

@@ -105,3 +105,13 @@ def test_a_compiled_function_is_cached_and_falls_back_without_a_compiler(tmp_pat
         assert list(tmp_path.iterdir()) == libraries and not again.is_a("SXFunction")
     monkeypatch.setattr("backends.compiled.compiler", lambda: None)
     assert compiled(function) is function
+
+
+def test_a_failed_compile_warns_and_evaluates_interpreted(tmp_path, monkeypatch):
+    monkeypatch.setenv("BACKENDS_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr("backends.compiled.compiler", lambda: "false")  # exits 1
+    x = ca.SX.sym("x", 2)
+    function = ca.Function("g", [x], [x[0] * x[1]])
+    with pytest.warns(RuntimeWarning, match="compiling g failed"):
+        assert compiled(function) is function
+    assert not list(tmp_path.rglob("*.so"))
