@@ -11,11 +11,14 @@ reference start is pinid's default first start: the informed gains, seed 1, the 
 (open-loop fit, fixed-gain closed loop, identification). Configurations:
 
 - ``full``: pinid 0.1's configuration: every stage solved to IPOPT's ``tol`` in one solve
-  (``identification_backend("ipopt", acceptable_stop=False, separable=False)``), the
-  derivatives generated from the flattened graph;
+  (``identification_backend("ipopt", acceptable_stop=False, separable=False,
+  mumps_pivot_order=7)``), the derivatives generated from the flattened graph, MUMPS's
+  automatic ordering;
 - ``default``: ``identification_backend("ipopt")``, each solve stopped at IPOPT's acceptable
   level (:data:`pinid.identification.ACCEPTABLE_STOP`), then polished to ``tol`` warm-started
-  from there.
+  from there; the dynamics' derivatives node by node and compiled (:mod:`backends.separable`;
+  the first run on a body compiles them, later runs load them from the disk cache), MUMPS's
+  approximate-minimum-fill ordering (:data:`pinid.closed_loop.IPOPT_OPTIONS`).
 
 Printed per configuration and stage: iterations, wall time, and its split into building the
 solver, evaluating the functions and IPOPT's own work (mostly the linear solver, MUMPS); then
@@ -60,7 +63,8 @@ from pinid.trial import load_trial, save_trial  # noqa: E402
 
 CONFIGS = {
     "full": ("every stage to IPOPT's tol in one solve, derivatives of the flat graph",
-             lambda: identification_backend("ipopt", acceptable_stop=False, separable=False)),
+             lambda: identification_backend("ipopt", acceptable_stop=False, separable=False,
+                                            mumps_pivot_order=7)),
     "default": ("IPOPT's acceptable level, then polished to tol (default)",
                 lambda: identification_backend("ipopt")),
 }

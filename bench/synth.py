@@ -5,7 +5,7 @@ pinid 0.1's configuration (flat derivatives, no knots at the phase changes: ``v0
 the phase knots only, and on the MX graph, measured in one run from the same periodic gait.
 
     python bench/synth.py [--duration 4] [--height 1.80 --mass 75 --speed 1.2]
-        [--configs v0.1 default flat no-phase-knots mx]
+        [--configs v0.1 cold default flat no-phase-knots mx]
 
 Printed per configuration: the closed loop's wall time (solver build included), IPOPT iterations,
 time per iteration and status, its split into building the solver (expanding the graph, generating
@@ -17,7 +17,9 @@ periodic gait is solved once and shared, so only the closed loop is compared.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -34,11 +36,13 @@ CONFIGS = {
                 {}, True),
     "flat": ("derivatives of the flat SX graph, knots at the phase changes",
              {"separable": False}, True),
-    "v0.1": ("pinid 0.1: derivatives of the flat SX graph, no knots at the phase changes",
-             {"separable": False}, False),
+    "v0.1": ("pinid 0.1: derivatives of the flat SX graph, MUMPS's automatic ordering, no "
+             "knots at the phase changes", {"separable": False, "mumps_pivot_order": 7}, False),
     "no-phase-knots": ("node derivatives, no knots at the phase changes", {}, False),
     "mx": ("MX graph throughout, knots at the phase changes",
            {"separable": False, "expand": False}, True),
+    "cold": ("as the default, the node derivatives compiled anew (an empty disk cache)",
+             {"cold": True}, True),
 }
 """name: (label, ``closed_loop_backend``'s options, ``torque_knots_at_phase_changes``)."""
 
@@ -61,12 +65,20 @@ def main() -> None:
     for name in args.configs:
         label, options, phase_knots = CONFIGS[name]
         solves: list[dict] = []
+        options = dict(options)
+        saved = os.environ.get("BACKENDS_CACHE_DIR")
+        if options.pop("cold", False):
+            os.environ["BACKENDS_CACHE_DIR"] = tempfile.mkdtemp(prefix="pinid-bench-cold-")
         backend = TimedBackend(closed_loop_backend("ipopt", **options), solves)
         start = time.perf_counter()
         made = make_synthetic_trial(model, participant, args.speed, args.duration,
                                     periodic=gait, backend=backend,
                                     torque_knots_at_phase_changes=phase_knots)
         times[name] = time.perf_counter() - start
+        if saved is None:
+            os.environ.pop("BACKENDS_CACHE_DIR", None)
+        else:
+            os.environ["BACKENDS_CACHE_DIR"] = saved
         split = {part: sum(solve[part] for solve in solves)
                  for part in ("build", "evaluations", "ipopt")}
         print(f"{label}: closed loop {times[name]:.1f} s, {made.iterations} iterations, "

@@ -34,6 +34,12 @@ from .swing_path import SwingPath
 TORQUE_SCALE_NM = 100.0
 GAIN_SCALES = np.array([1.0, 1.0, 1000.0, 100.0, 1000.0, 100.0])
 OPEN_LOOP_TORQUE_BOUND_NM = EFFORT_LIMIT_NM
+IPOPT_OPTIONS = {"mumps_pivot_order": 2}
+"""IPOPT options pinid solves its closed loops with (synthesis and identification; a user's
+options override them). MUMPS's approximate-minimum-fill ordering (2) instead of its automatic
+choice: IPOPT's own work per iteration on the identification NLP 126 against 173 ms at 501
+nodes and 233 against 375 ms at 1001 (the same at 101; ``pinid`` session measurements with
+30 and 20 iterations from the same point)."""
 
 
 def masked_torque_rate(tau_open, active: np.ndarray, sample_rate_hz: float):

@@ -18,7 +18,7 @@ import numpy as np
 from backends import Backend, get_backend
 
 from .anthropometry import Participant
-from .closed_loop import build_closed_loop_problem, masked_torque_rate
+from .closed_loop import IPOPT_OPTIONS, build_closed_loop_problem, masked_torque_rate
 from .conventions import GRAVITY_MPS2
 from .errors import InputError, PinidError, check_number
 from .events import gait_events
@@ -179,7 +179,8 @@ def closed_loop_backend(backend: str | Backend = "ipopt", **options) -> Backend:
     """The backend of the synthesis's closed-loop solve (a Backend object is used as given),
     asked for a scaled dynamics violation of 1e-10
     (rows are scaled by body weight: ≈ 1e-7 N, so the stored motion satisfies the dynamics
-    to well below 1e-6 N m at every node). ``options`` go to the backend.
+    to well below 1e-6 N m at every node). ``options`` go to the backend, IPOPT's after
+    :data:`pinid.closed_loop.IPOPT_OPTIONS`.
 
     IPOPT takes the dynamics' derivatives node by node (``separable=True``, its default;
     :mod:`backends.separable`) and the rest on the expanded SX graph (``expand=None``): the
@@ -188,6 +189,8 @@ def closed_loop_backend(backend: str | Backend = "ipopt", **options) -> Backend:
     """
     if not isinstance(backend, str):
         return backend
+    if backend.strip().lower() == "ipopt":
+        options = {**IPOPT_OPTIONS, **options}
     return get_backend(backend, **{"constr_viol_tol": 1e-10, **options})
 
 

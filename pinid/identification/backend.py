@@ -21,6 +21,8 @@ from __future__ import annotations
 
 from backends import Backend, get_backend
 
+from ..closed_loop import IPOPT_OPTIONS
+
 __all__ = ["ACCEPTABLE_STOP", "POLISH_MAX_ITERATIONS", "identification_backend"]
 
 POLISH_MAX_ITERATIONS = 500
@@ -41,9 +43,13 @@ def identification_backend(backend: str | Backend = "ipopt", acceptable_stop: bo
     override) and is then polished to IPOPT's ``tol`` from there, warm-started
     (:class:`~backends.polish.PolishedBackend`, at most :data:`POLISH_MAX_ITERATIONS`
     iterations). ``acceptable_stop=False`` solves every stage to ``tol`` in one solve
-    (slower; pinid 0.1's configuration). A :class:`~backends.Backend` object is used as given.
+    (slower). IPOPT by name gets :data:`pinid.closed_loop.IPOPT_OPTIONS` (``options``
+    override them); pinid 0.1's configuration is ``acceptable_stop=False, separable=False,
+    mumps_pivot_order=7``. A :class:`~backends.Backend` object is used as given.
     """
     named_ipopt = isinstance(backend, str) and backend.strip().lower() == "ipopt"
+    if named_ipopt:
+        options = {**IPOPT_OPTIONS, **options}
     if acceptable_stop is None:
         acceptable_stop = named_ipopt
     if not acceptable_stop:
