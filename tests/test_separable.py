@@ -25,8 +25,12 @@ def _pendulum_nlp(nodes: int = 12, with_parameter: bool = True, shuffled: bool =
         (a1 - a0) / h - w1,
         (w1 - w0) / h + d[0] * ca.sin(a1) + c * w1 - u1 - k * ca.cos(a1) * (d[1] - a1),
         ca.sin(a1) * w1 ** 2)])
-    inputs = ca.vertcat(angle[:, :-1], rate[:, :-1], angle[:, 1:], rate[:, 1:], torque[:, 1:],
-                        ca.repmat(gain, 1, nodes - 1), ca.repmat(2 * damping + 0.1, 1, nodes - 1))
+    # Inputs that combine several unknowns (the torque, the last input) exercise the scatter's
+    # sums over both sides of the node Hessian.
+    inputs = ca.vertcat(angle[:, :-1], rate[:, :-1], angle[:, 1:], rate[:, 1:],
+                        torque[:, 1:] + 0.5 * torque[:, :-1] - angle[:, 1:],
+                        ca.repmat(gain, 1, nodes - 1),
+                        ca.repmat(2 * damping + 0.1 + 0.3 * gain, 1, nodes - 1))
     data = np.vstack([np.full(nodes - 1, 9.81), np.linspace(0, 1, nodes - 1)])
     width = 3 * (nodes - 1)
     order = np.random.default_rng(3).permutation(width) if shuffled else np.arange(width)
