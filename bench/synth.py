@@ -11,7 +11,9 @@ Printed per configuration: the closed loop's wall time (solver build included), 
 time per iteration and status, its split into building the solver (expanding the graph, generating
 the derivatives), evaluating the functions, IPOPT's own work (mostly the linear solver) and pinid's
 (posing the problem, detecting events, adding noise), then each one's time over the default's. The
-periodic gait is solved once and shared, so only the closed loop is compared.
+periodic gait is solved once and shared, so only the closed loop is compared; each
+configuration builds its own solver (``cold`` also compiles its node derivatives anew, the
+others after it load them from the disk cache).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from backends import shared_solvers  # noqa: E402
 from pinid import Participant  # noqa: E402
 from pinid.benchmark import TimedBackend  # noqa: E402
 from pinid.model import GaitModel  # noqa: E402
@@ -66,6 +69,7 @@ def main() -> None:
         label, options, phase_knots = CONFIGS[name]
         solves: list[dict] = []
         options = dict(options)
+        shared_solvers.clear()  # each configuration builds its own solver
         saved = os.environ.get("BACKENDS_CACHE_DIR")
         if options.pop("cold", False):
             os.environ["BACKENDS_CACHE_DIR"] = tempfile.mkdtemp(prefix="pinid-bench-cold-")
@@ -89,7 +93,8 @@ def main() -> None:
               f"{times[name] - sum(split.values()):.1f} s", flush=True)
     reference = args.configs[0]
     for name in args.configs[1:]:
-        print(f"{name} / {reference}: {times[name] / times[reference]:.2f}x")
+        print(f"{name} against {reference}: {times[reference] / times[name]:.2f}x faster "
+              f"({times[reference]:.1f} s / {times[name]:.1f} s)")
 
 
 if __name__ == "__main__":
