@@ -48,16 +48,10 @@ def test_torque_rate_skips_the_switch_to_pd():
     np.testing.assert_allclose(rate[0], [50.0, 0.0, 0.0, 0.0])
 
 
-def _walking_problem(gains=None, gain_guess=None):
-    """A 1.6-s closed loop of a sketched gait (S1), tracking its angles."""
-    from pinid import Participant
-    from pinid.closed_loop import build_closed_loop_problem
-    from pinid.model import GaitModel
-    from pinid.phases import phase_schedule
-    from pinid.swing_path import default_swing_path
+def _sketched_gait():
+    """(time_s, events, q, v) of a 1.6-s sketched gait at 50 Hz: one swing of each leg."""
     from pinid.trial import GaitEvents
 
-    model = GaitModel.from_participant(Participant(1.80, 75.0, "S1", "male"))
     time_s = np.arange(0.0, 1.6 + 1e-9, 0.02)
     events = {"r": GaitEvents(np.array([0.7]), np.array([0.3])),
               "l": GaitEvents(np.array([1.25]), np.array([0.85]))}
@@ -65,7 +59,19 @@ def _walking_problem(gains=None, gain_guess=None):
     q = np.zeros((9, len(time_s)))
     q[1], q[3], q[4] = 0.9, 0.15 + 0.35 * np.sin(phase), 0.5 + 0.2 * np.sin(phase)
     q[6], q[7] = 0.15 - 0.35 * np.sin(phase), 0.5 - 0.2 * np.sin(phase)
-    v = np.gradient(q, time_s, axis=1)
+    return time_s, events, q, np.gradient(q, time_s, axis=1)
+
+
+def _walking_problem(gains=None, gain_guess=None):
+    """A 1.6-s closed loop of a sketched gait (S1), tracking its angles."""
+    from pinid import Participant
+    from pinid.closed_loop import build_closed_loop_problem
+    from pinid.model import GaitModel
+    from pinid.phases import phase_schedule
+    from pinid.swing_path import default_swing_path
+
+    model = GaitModel.from_participant(Participant(1.80, 75.0, "S1", "male"))
+    time_s, events, q, v = _sketched_gait()
     schedule = phase_schedule(time_s, events)
     built = build_closed_loop_problem(
         model, time_s, np.full(len(time_s), 1.2), schedule, default_swing_path(),
@@ -127,17 +133,9 @@ def test_node_rows_equal_the_transcription_of_the_whole_grid(free_gains):
     from pinid.model import GaitModel
     from pinid.phases import phase_schedule
     from pinid.swing_path import default_swing_path
-    from pinid.trial import GaitEvents
 
     model = GaitModel.from_participant(Participant(1.70, 62.0, "F1", "female"))
-    time_s = np.arange(0.0, 1.6 + 1e-9, 0.02)
-    events = {"r": GaitEvents(np.array([0.7]), np.array([0.3])),
-              "l": GaitEvents(np.array([1.25]), np.array([0.85]))}
-    phase = 2 * np.pi * time_s / 1.1
-    q = np.zeros((9, len(time_s)))
-    q[1], q[3], q[4] = 0.9, 0.15 + 0.35 * np.sin(phase), 0.5 + 0.2 * np.sin(phase)
-    q[6], q[7] = 0.15 - 0.35 * np.sin(phase), 0.5 - 0.2 * np.sin(phase)
-    v = np.gradient(q, time_s, axis=1)
+    time_s, events, q, v = _sketched_gait()
     belt = 1.1 + 0.1 * np.sin(time_s)
     schedule = phase_schedule(time_s, events)
     gains = None if free_gains else Gains(Kp_hip=1500.0, Kd_hip=150.0)
