@@ -5,9 +5,11 @@ iterations, and a multi-start solves NLPs that differ only in their starting poi
 share a built solver when :func:`structure_key` says their f, g (and residuals) graphs are the
 same expression; bounds, ``x0`` and ``p_value`` are passed at each call, so they may differ.
 
-Measured on a 10-s (501-node) gait identification: the key costs 0.1 s, the IPOPT build 60 s
-and 2.1 GB; saving the built solver to disk took 62 s (a 1.9 GB file) and loading it 44 s, so
-solvers are shared in memory only, not cached on disk.
+Measured on a 10-s (501-node) gait identification with the derivatives of the flattened
+graph: the key costs 0.1 s, the IPOPT build 60 s and 2.1 GB; saving the built solver to disk
+took 62 s (a 1.9 GB file) and loading it 44 s, so solvers are shared in memory only, not cached
+on disk. With node-by-node derivatives (:mod:`backends.separable`) the same build takes about
+1 s once the node functions are compiled (they are cached on disk, :mod:`backends.compiled`).
 """
 
 from __future__ import annotations
