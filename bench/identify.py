@@ -18,7 +18,9 @@ reference start is pinid's default first start: the informed gains, seed 1, the 
   level (:data:`pinid.identification.ACCEPTABLE_STOP`), then polished to ``tol`` warm-started
   from there; the dynamics' derivatives node by node and compiled (:mod:`backends.separable`;
   the first run on a body compiles them, later runs load them from the disk cache), MUMPS's
-  approximate-minimum-fill ordering (:data:`pinid.closed_loop.IPOPT_OPTIONS`).
+  approximate-minimum-fill ordering (:data:`pinid.closed_loop.IPOPT_OPTIONS`);
+- ``cold``: the default with an empty disk cache of compiled node functions (what the first
+  identification on a body costs; ``default`` after it loads them).
 
 Printed per configuration and stage: iterations, wall time, and its split into building the
 solver, evaluating the functions and IPOPT's own work (mostly the linear solver, MUMPS); then
@@ -28,7 +30,8 @@ RMS, and the wall-time ratio against the first configuration, all measured in th
 The scaling runs take 101, 251 and 501 nodes (2, 5 and 10 s at 50 Hz) and 1001 (the 10 s
 resampled to 100 Hz), pose each size's
 identification NLP (its stages limited to ``--iterations``) and time that many IPOPT iterations
-(CasADi's ``t_wall_total``: evaluations and linear algebra, the build not counted). The slope is
+(CasADi's ``t_wall_total``: evaluations and linear algebra, the build not counted), the node
+derivatives compiled at every size (``compile_nodes=True``). The slope is
 the least-squares fit of log(time per iteration) against log(nodes).
 """
 
@@ -36,7 +39,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -67,6 +72,8 @@ CONFIGS = {
                                             mumps_pivot_order=7)),
     "default": ("IPOPT's acceptable level, then polished to tol (default)",
                 lambda: identification_backend("ipopt")),
+    "cold": ("the default, its node derivatives compiled anew (an empty disk cache)",
+             lambda: identification_backend("ipopt")),
 }
 STAGES = ("open-loop fit", "fixed gains", "identification")
 
@@ -113,9 +120,16 @@ def compare_configs(trial, model, path, names: list[str]) -> None:
     for name in names:
         label, make = CONFIGS[name]
         solves: list[dict] = []
+        saved = os.environ.get("BACKENDS_CACHE_DIR")
+        if name == "cold":
+            os.environ["BACKENDS_CACHE_DIR"] = tempfile.mkdtemp(prefix="pinid-bench-cold-")
         backend = timed(make(), solves)
         result = solve_start(trial, model, path, seed=1, initial_gains=start_gains,
                              backend=backend)
+        if saved is None:
+            os.environ.pop("BACKENDS_CACHE_DIR", None)
+        else:
+            os.environ["BACKENDS_CACHE_DIR"] = saved
         runs[name] = result
         shared_solvers.clear()  # the next configuration builds its own (2 GB each at 10 s)
         print(f"\n{name}: {label}: {result.status}, {result.iterations} iterations, "
@@ -149,8 +163,10 @@ def scaling(trial, model, path, iterations: int) -> None:
     print(f"\n{'nodes':>6s} {'iterations':>10s} {'solve s':>8s} {'build s':>8s} "
           f"{'s/iteration':>12s}")
     sizes, per_iteration = [101, 251, 501, 1001], []
+    # One configuration at every size: the node derivatives compiled even below the default's
+    # 300-node threshold.
     limited = identification_backend("ipopt", acceptable_stop=False, max_iter=iterations,
-                                     casadi_options={"record_time": True})
+                                     compile_nodes=True, casadi_options={"record_time": True})
     for nodes in sizes:
         problem, _, _ = identification_problem(resample(trial, nodes), model, path, seed=1,
                                                backend=limited)
