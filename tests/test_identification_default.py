@@ -1,6 +1,6 @@
 """S1 end to end: ``pinid synth`` makes a 10-s trial, checked to be dynamically consistent
 (slow; run by .ci/run), and pinid's default identification formulation recovers its gains from
-a start 30–50 % off the truth (long: ``pytest -m long``, not run by .ci/run).
+a start 30–50 % off the truth (slow too).
 
 The trial: a generic 1.80 m, 75 kg man, 10 s at 1.2 m/s, 0.5° noise, seed 1, made by the
 command a user runs. The identification: knotted open-loop torques, contact-phase rows, a
@@ -8,8 +8,8 @@ fixed-gain stage before the gains are freed; one start (the first of ``WRONG``).
 P2 within 2 %, R² ≥ 0.99, every PD gain not on a bound within three of its standard errors.
 Measured before the torque knots at the phase changes became the default (a clean-clone
 .ci/run on a 2-core machine): converged after 3587 iterations, 1230 s, RMS 0.472°, P1 −0.2 %,
-P2 +0.2 %, Kp/Kd hip −4.3 %/−0.4 %, Kp/Kd knee −17.4 %/−16.7 %; not measured since. That one
-start is more than a third of the slow suite's CPU time, so CI leaves it out. F1 (the default
+P2 +0.2 %, Kp/Kd hip −4.3 %/−0.4 %, Kp/Kd knee −17.4 %/−16.7 %. With the node derivatives and
+the acceptable stop the test passed in 96 s (``pytest -n 2``), so CI runs it. F1 (the default
 starts a user gets) is in ``test_identification.py``.
 """
 
@@ -66,7 +66,7 @@ def test_synth_command_makes_a_dynamically_consistent_trial(synthesized, referen
     assert "standard errors the identification can reach at 0.5° noise" in stdout
 
 
-@pytest.mark.long
+@pytest.mark.slow
 def test_default_formulation_recovers_gains_from_a_wrong_start(synthesized, reference_urdf):
     _, trial = synthesized
     model = GaitModel.from_urdf(reference_urdf)

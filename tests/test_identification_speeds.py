@@ -1,5 +1,4 @@
-"""The default starts at the slow and the fast belt speed (long: ``pytest -m long``, not run by
-.ci/run). 10-s synthetic trials, 0.5° noise, seed 1, the default true gains: a 1.62 m, 54 kg
+"""The default starts at the slow and the fast belt speed (slow; run by .ci/run). 10-s synthetic trials, 0.5° noise, seed 1, the default true gains: a 1.62 m, 54 kg
 walker at 0.8 m/s and a 1.70 m, 62 kg walker at 1.6 m/s (the 1.2-m/s case is F1 in
 ``test_identification.py``). Two starts as ``pinid identify`` makes them; asserted: the trial
 recovered (P1, P2 within 2 %, each PD gain within three of the standard errors expected at the
@@ -12,7 +11,9 @@ starts converged to the same minimum (812 and 1791 iterations, 511 s and 965 s),
 errors or on a bound; at 1.6 m/s the informed start after 2241 iterations, 1535 s, RMS 0.501°,
 its copy after 936 iterations, 640 s, RMS 0.453° (kept: P1 +0.3 %, P2 0.0 %, PD gains within
 2.4 expected standard errors). This file passed in 1636 s and 1790 s (``pytest -m long -n 2``),
-which CI's time budget cannot hold beside the 1.2-m/s case.
+which CI's time budget could not hold beside the 1.2-m/s case; with the node derivatives and
+the acceptable stop the two cases took 151 s and 224 s (``pytest -n 2``, beside the wrong-start
+test), so CI runs them.
 """
 
 import pytest
@@ -23,7 +24,7 @@ from pinid.identification import identify
 from pinid.model import GaitModel
 from pinid.synthetic import make_synthetic_trial
 
-pytestmark = pytest.mark.long
+pytestmark = pytest.mark.slow
 
 
 @pytest.mark.parametrize(("height_m", "mass_kg", "belt_speed_mps"),
