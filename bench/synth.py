@@ -1,11 +1,12 @@
 """Synthesis cost: the closed-loop solve of ``pinid synth`` as pinid makes it (the dynamics'
 derivatives node by node, :mod:`backends.separable`; torque knots every 0.1 s and at the phase
 changes) against the same with the derivatives of the flattened SX graph (``flat``), against
-pinid 0.1's configuration (flat derivatives, no knots at the phase changes: ``v0.1``), without
-the phase knots only, and on the MX graph, measured in one run from the same periodic gait.
+pinid 0.1's configuration (flat derivatives, no knots at the phase changes: ``v0.1``), against
+pinid when the speed issue was filed (also on the MX graph: ``filed``), without the phase knots
+only, and on the MX graph, measured in one run from the same periodic gait.
 
     python bench/synth.py [--duration 4] [--height 1.80 --mass 75 --speed 1.2]
-        [--configs v0.1 cold default flat no-phase-knots mx]
+        [--configs filed v0.1 cold default flat no-phase-knots mx]
 
 Printed per configuration: the closed loop's wall time (solver build included), IPOPT iterations,
 time per iteration and status, its split into building the solver (expanding the graph, generating
@@ -39,6 +40,9 @@ CONFIGS = {
                 {}, True),
     "flat": ("derivatives of the flat SX graph, knots at the phase changes",
              {"separable": False}, True),
+    "filed": ("pinid when #17 was filed: the MX graph, MUMPS's automatic ordering, no knots "
+              "at the phase changes", {"separable": False, "expand": False,
+                                       "mumps_pivot_order": 7}, False),
     "v0.1": ("pinid 0.1: derivatives of the flat SX graph, MUMPS's automatic ordering, no "
              "knots at the phase changes", {"separable": False, "mumps_pivot_order": 7}, False),
     "no-phase-knots": ("node derivatives, no knots at the phase changes", {}, False),
