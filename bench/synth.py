@@ -2,7 +2,7 @@
 derivatives node by node, :mod:`backends.separable`; torque knots every 0.1 s and at the phase
 changes) against the same with the derivatives of the flattened SX graph (``flat``), against
 pinid 0.1's configuration (flat derivatives, no knots at the phase changes: ``v0.1``), against
-pinid when the speed issue was filed (also on the MX graph: ``filed``), without the phase knots
+pinid before its speed work (also on the MX graph: ``filed``), without the phase knots
 only, and on the MX graph, measured in one run from the same periodic gait.
 
     python bench/synth.py [--duration 4] [--height 1.80 --mass 75 --speed 1.2]
@@ -40,7 +40,7 @@ CONFIGS = {
                 {}, True),
     "flat": ("derivatives of the flat SX graph, knots at the phase changes",
              {"separable": False}, True),
-    "filed": ("pinid when #17 was filed: the MX graph, MUMPS's automatic ordering, no knots "
+    "filed": ("pinid before its speed work: the MX graph, MUMPS's automatic ordering, no knots "
               "at the phase changes", {"separable": False, "expand": False,
                                        "mumps_pivot_order": 7}, False),
     "v0.1": ("pinid 0.1: derivatives of the flat SX graph, MUMPS's automatic ordering, no "
