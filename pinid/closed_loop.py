@@ -242,8 +242,9 @@ def _separable_rows(model: GaitModel, controller: SwingController, schedule: Pha
     combination of swinging sides (:func:`_node_function`), one for the loads at node 0."""
     nodes = schedule.nodes
     belt_speed = np.asarray(belt_speed, float).ravel()
-    per_node = 18 + 2 * with_loads
-    dynamics_rows = 18 * (nodes - 1)
+    defects = 2 * NQ  # per interval: kinematic and dynamic rows
+    per_node = defects + 2 * with_loads
+    dynamics_rows = defects * (nodes - 1)
     groups, targets = [], []
     sides_at = [tuple(side for side in ("r", "l") if schedule.swinging[side][k])
                 for k in range(nodes)]
@@ -261,7 +262,7 @@ def _separable_rows(model: GaitModel, controller: SwingController, schedule: Pha
             inputs.append(ca.repmat(gain_vector, 1, len(at)))
         groups.append(NodeGroup(_node_function(model, controller, sides, with_loads, h),
                                 ca.vertcat(*inputs), np.vstack(data)))
-        row = np.arange(18)[None, :] + 18 * (at[:, None] - 1)
+        row = np.arange(defects)[None, :] + defects * (at[:, None] - 1)
         if with_loads:
             loads = dynamics_rows + np.array([0, nodes])[None, :] + at[:, None]
             row = np.hstack([row, loads])
@@ -369,7 +370,7 @@ def build_closed_loop_problem(
     with_loads = contact_margin_bw is not None
     separable = _separable_rows(model, controller, schedule, q, v, tau_open, gain_vector,
                                 belt_speed_mps, h, with_loads)
-    dynamics = 18 * (nodes - 1)
+    dynamics = 2 * NQ * (nodes - 1)
     g, lbg, ubg = [separable.expression()], [np.zeros(dynamics)], [np.zeros(dynamics)]
     if with_loads:
         lower, upper = _contact_bounds(schedule, contact_margin_bw, contact_threshold_bw)
