@@ -1,8 +1,8 @@
-"""The default starts at the slow and the fast belt speed (slow; run by .ci/run). 10-s synthetic trials, 0.5° noise, seed 1, the default true gains: a 1.62 m, 54 kg
-walker at 0.8 m/s and a 1.70 m, 62 kg walker at 1.6 m/s (the 1.2-m/s case is F1 in
-``test_identification.py``). Two starts as ``pinid identify`` makes them; asserted: the trial
-recovered (P1, P2 within 2 %, each PD gain within three of the standard errors expected at the
-truth, or on a bound).
+"""The default starts at the slow and the fast belt speed (slow; run by .ci/run). 10-s synthetic
+trials, 0.5° noise, seed 1, the default true gains: a 1.62 m, 54 kg walker at 0.8 m/s and a 1.70
+m, 62 kg walker at 1.6 m/s (the 1.2-m/s case is F1 in ``test_identification.py``). Two starts as
+``pinid identify`` makes them; asserted: the trial recovered (P1, P2 within 2 %, each PD gain
+within three of the standard errors expected at the truth, or on a bound).
 
 Measured with ``python bench/basins.py --trials 1.62:54:0.8 1.70:62:1.6 --duration 10
 --starts 2 --strategies informed`` (2-core machine shared with other jobs): at 0.8 m/s both
