@@ -192,9 +192,11 @@ def derivative_functions(nlp, hessian: bool = True,
     f_sx, g_sx = rest(*([x_sx] + ([p_sx] if p is not None else [])))
     lam_f_sx, lam_rest_sx = ca.SX.sym("lam_f"), ca.SX.sym("lam_rest", nlp.m - m)
     lagrangian = lam_f_sx * f_sx + ca.dot(lam_rest_sx, g_sx)
-    flat = ca.Function("flat", [x_sx, p_sx, lam_f_sx, lam_rest_sx],
-                       [f_sx, ca.gradient(f_sx, x_sx), g_sx, ca.jacobian(g_sx, x_sx),
-                        ca.triu(ca.hessian(lagrangian, x_sx)[0])])
+    # One function per use, so a gradient or Jacobian call does not also evaluate the Hessian.
+    flat_gradient = ca.Function("flat_gradient", [x_sx, p_sx], [f_sx, ca.gradient(f_sx, x_sx)])
+    flat_jacobian = ca.Function("flat_jacobian", [x_sx, p_sx], [ca.jacobian(g_sx, x_sx)])
+    flat_hessian = ca.Function("flat_hessian", [x_sx, p_sx, lam_f_sx, lam_rest_sx],
+                               [ca.triu(ca.hessian(lagrangian, x_sx)[0])])
 
     # The separable part: per-group affine inputs, node Jacobians and Hessians.
     selections, node_inputs, jac_nodes, hess_nodes = [], [], [], []
@@ -256,13 +258,10 @@ def derivative_functions(nlp, hessian: bool = True,
                              shape=(len(sources), value_offset))
     hess_scatter = sparse.csc_matrix(hess_scatter @ fold)
 
-    def flat_call(lf=0, lr=None):
-        lr = ca.MX.zeros(nlp.m - m) if lr is None else lr
-        return flat(xs, ps, lf, lr)
-
     p_args = [xs, ps]
     g_call = ca.Function("g", inputs, [nlp.g])(*([xs] + ([ps] if p is not None else [])))
-    f_rest, grad_f, _, jac_rest, _ = flat_call()
+    f_rest, grad_f = flat_gradient(xs, ps)
+    jac_rest = flat_jacobian(xs, ps)
     jac_values = ca.vertcat(*[ca.vec(jac_node.map(group.nodes, "serial")(
         z_k, ca.DM(np.asarray(group.data, float).reshape(-1, group.nodes))))
         for jac_node, group, z_k in zip(jac_nodes, rows.groups, node_inputs, strict=True)])
@@ -283,7 +282,7 @@ def derivative_functions(nlp, hessian: bool = True,
             values.append(ca.vec(hess_node.map(group.nodes, "serial")(
                 z_k, ca.DM(np.asarray(group.data, float).reshape(-1, group.nodes)), mu_k)))
         hess_sep = ca.MX(hess_pattern, ca.mtimes(ca.DM(hess_scatter), ca.vertcat(*values)))
-        *_, hess_rest = flat_call(lam_f, lam_g[m:])
+        hess_rest = flat_hessian(xs, ps, lam_f, lam_g[m:])
         options["hess_lag"] = ca.Function(
             "nlp_hess_l", [xs, ps, lam_f, lam_g], [hess_sep + hess_rest],
             ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])

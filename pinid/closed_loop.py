@@ -21,7 +21,7 @@ from backends import NLP
 from backends.separable import NodeGroup, SeparableRows
 
 from .collocation import LeastSquares, ResidualTerm, Variables, node_defect_function
-from .controller import SwingController
+from .controller import SwingController, pd_torque
 from .conventions import GRAVITY_MPS2
 from .errors import InputError
 from .events import CONTACT_THRESHOLD_BW
@@ -215,8 +215,8 @@ def _node_function(model: GaitModel, controller: SwingController, sides: tuple[s
         rate = (now - before) / h
         hip_row, knee_row = (0, 1) if side == "r" else (3, 4)
         hip, knee = 3 + hip_row, 3 + knee_row
-        pd[hip_row] = kp_hip * (now[0] - q1[hip]) + kd_hip * (rate[0] - v1[hip])
-        pd[knee_row] = kp_knee * (now[1] - q1[knee]) + kd_knee * (rate[1] - v1[knee])
+        pd[hip_row] = pd_torque(kp_hip, kd_hip, now[0], rate[0], q1[hip], v1[hip])
+        pd[knee_row] = pd_torque(kp_knee, kd_knee, now[1], rate[1], q1[knee], v1[knee])
     tau = tau_open + ca.vertcat(*pd)
     outputs = [node_defect_function(model)(q0, v0, q1, v1, tau, belt, h)]
     if with_loads:
