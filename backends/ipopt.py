@@ -13,6 +13,7 @@ import numpy as np
 from .base import Backend
 from .cache import shared_solvers, structure_key
 from .nlp import NLP
+from .process import reuse_freed_memory, set_blas_threads
 from .result import Result, Status, bound_violation
 from .separable import derivative_functions
 
@@ -46,7 +47,10 @@ class IpoptBackend(Backend):
     ``compile_nodes`` (those node derivatives as compiled C: ``"auto"``, the default, for
     NLPs of :data:`backends.separable.COMPILE_FROM_NODES` nodes or more; True; False),
     ``warm_start`` (use the given multipliers via
-    ``warm_start_init_point``; default: whenever multipliers are passed), and
+    ``warm_start_init_point``; default: whenever multipliers are passed),
+    ``reuse_freed_memory`` (default True) and ``blas_threads`` (default 1; None leaves the
+    library's default), process-wide settings applied at the first solve
+    (:mod:`backends.process`: MUMPS's factorisations 25–30 % faster on large NLPs), and
     ``ipopt_options`` / any other keyword, passed to IPOPT verbatim.  ``casadi_options``
     are passed to ``nlpsol`` itself.
 
@@ -71,6 +75,8 @@ class IpoptBackend(Backend):
         separable: bool = True,
         compile_nodes: bool | str = "auto",
         warm_start: bool | None = None,
+        reuse_freed_memory: bool = True,
+        blas_threads: int | None = 1,
         ipopt_options: dict[str, Any] | None = None,
         casadi_options: dict[str, Any] | None = None,
         **extra_ipopt_options: Any,
@@ -106,6 +112,10 @@ class IpoptBackend(Backend):
             raise ValueError(f"compile_nodes must be True, False or 'auto', got {compile_nodes!r}")
         self.compile_nodes = compile_nodes
         self.warm_start = warm_start
+        if blas_threads is not None and int(blas_threads) < 1:
+            raise ValueError(f"blas_threads must be at least 1 or None, got {blas_threads!r}")
+        self.reuse_freed_memory = bool(reuse_freed_memory)
+        self.blas_threads = None if blas_threads is None else int(blas_threads)
         self.casadi_options = dict(casadi_options or {})
         self._cache: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -114,7 +124,7 @@ class IpoptBackend(Backend):
         return {k: v for k, v in self.__dict__.items() if k != "_cache"}
 
     def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)
+        self.__dict__.update({"reuse_freed_memory": True, "blas_threads": 1, **state})
         self._cache = weakref.WeakKeyDictionary()
 
     # ------------------------------------------------------------------ build
@@ -182,6 +192,10 @@ class IpoptBackend(Backend):
         given_mult = lam_g0 is not None or lam_x0 is not None
         x0, lam_g0, lam_x0 = self._start(nlp, x0, lam_g0, lam_x0)
         warm = self.warm_start if self.warm_start is not None else given_mult
+        if self.reuse_freed_memory:
+            reuse_freed_memory()
+        if self.blas_threads is not None:
+            set_blas_threads(self.blas_threads)
         t0 = time.perf_counter()
         try:
             solver = self._solver(nlp, bool(warm))

@@ -12,13 +12,15 @@ reference start is pinid's default first start: the informed gains, seed 1, the 
 
 - ``full``: pinid 0.1's configuration: every stage solved to IPOPT's ``tol`` in one solve
   (``identification_backend("ipopt", acceptable_stop=False, separable=False,
-  mumps_pivot_order=7)``), the derivatives generated from the flattened graph, MUMPS's
-  automatic ordering;
+  mumps_pivot_order=7, reuse_freed_memory=False, blas_threads=None)``), the derivatives
+  generated from the flattened graph, MUMPS's automatic ordering, the allocator's and
+  OpenBLAS's own defaults (those settings are process-wide, so ``full`` runs first);
 - ``default``: ``identification_backend("ipopt")``, each solve stopped at IPOPT's acceptable
   level (:data:`pinid.identification.ACCEPTABLE_STOP`), then polished to ``tol`` warm-started
   from there; the dynamics' derivatives node by node and compiled (:mod:`backends.separable`;
   the first run on a body compiles them, later runs load them from the disk cache), MUMPS's
-  approximate-minimum-fill ordering (:data:`pinid.closed_loop.IPOPT_OPTIONS`);
+  approximate-minimum-fill ordering (:data:`pinid.closed_loop.IPOPT_OPTIONS`), freed memory
+  kept for the next factorisation and one OpenBLAS thread (:mod:`backends.process`);
 - ``cold``: the default with an empty disk cache of compiled node functions (what the first
   identification on a body costs; ``default`` after it loads them).
 
@@ -69,7 +71,8 @@ from pinid.trial import load_trial, save_trial  # noqa: E402
 CONFIGS = {
     "full": ("every stage to IPOPT's tol in one solve, derivatives of the flat graph",
              lambda: identification_backend("ipopt", acceptable_stop=False, separable=False,
-                                            mumps_pivot_order=7)),
+                                            mumps_pivot_order=7, reuse_freed_memory=False,
+                                            blas_threads=None)),
     "default": ("IPOPT's acceptable level, then polished to tol (default)",
                 lambda: identification_backend("ipopt")),
     "cold": ("the default, its node derivatives compiled anew (an empty disk cache)",
@@ -114,6 +117,9 @@ def resample(trial, nodes: int):
 
 
 def compare_configs(trial, model, path, names: list[str]) -> None:
+    if "full" in names[1:]:
+        raise SystemExit("--configs: full must come first (the default's allocator and BLAS "
+                         "settings are process-wide and would carry over to it)")
     start_gains = informed_gains(trial, model, path).gains
     expected = expected_standard_errors(trial, model)
     runs = {}

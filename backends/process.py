@@ -1,0 +1,75 @@
+"""Process-wide settings of the libraries IPOPT factorises with (glibc's allocator, the
+OpenBLAS that ships in the casadi wheel).
+
+MUMPS allocates its factorisation workspace anew at every factorisation (several per IPOPT
+iteration when IPOPT corrects the inertia). glibc serves blocks that large with ``mmap`` and
+gives them back with ``munmap``, so every factorisation pays for zero-filling fresh pages in
+the kernel. Measured on a 10-s gait identification (2 cores): 4.5 of MUMPS's 5.7 CPU s over
+25 iterations were system time, and keeping freed memory in the heap cut the wall time of the
+linear solves by 25–30 % (5.1 → 3.9 s at 1,001 nodes, 1.31 → 0.99 s at 251). casadi's
+OpenBLAS starts one thread per core, and the extra threads spin in the kernel without making
+the factorisations faster (same wall time, system time 1.2 → 0.0 s) while they take a core
+from whatever else runs, for example the other start of a study.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import os
+import sys
+import threading
+
+__all__ = ["reuse_freed_memory", "set_blas_threads"]
+
+_M_TRIM_THRESHOLD = -1
+_M_MMAP_MAX = -4
+KEPT_FREE_BYTES = 1 << 30
+"""Free memory at the top of the heap that glibc keeps before it returns any (1 GiB)."""
+
+_lock = threading.Lock()
+_done: set[str] = set()
+
+
+def reuse_freed_memory() -> bool:
+    """Have glibc serve large blocks from the heap and keep up to :data:`KEPT_FREE_BYTES`
+    freed, so a block freed by one factorisation is reused by the next without new page
+    faults. Process-wide and lasting; a no-op (False) without glibc."""
+    with _lock:
+        if "memory" in _done:
+            return True
+        if not sys.platform.startswith("linux"):
+            return False
+        try:
+            libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+            mallopt = libc.mallopt
+        except (OSError, AttributeError):
+            return False
+        mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+        if not (mallopt(_M_MMAP_MAX, 0) and mallopt(_M_TRIM_THRESHOLD, KEPT_FREE_BYTES)):
+            return False
+        _done.add("memory")
+        return True
+
+
+def set_blas_threads(threads: int) -> bool:
+    """Limit the OpenBLAS bundled with casadi (which MUMPS calls) to ``threads`` threads.
+    Process-wide; numpy's own BLAS is not touched. False if that library is not found."""
+    if int(threads) < 1:
+        raise ValueError(f"blas_threads must be at least 1, got {threads!r}")
+    key = f"blas{int(threads)}"
+    with _lock:
+        if key in _done:
+            return True
+        import casadi
+
+        path = os.path.join(os.path.dirname(casadi.__file__), "libcasadi-tp-openblas.so")
+        try:
+            library = ctypes.CDLL(path)
+            library.openblas_set_num_threads.argtypes = [ctypes.c_int]
+            library.openblas_set_num_threads(int(threads))
+        except (OSError, AttributeError):
+            return False
+        _done.difference_update({k for k in _done if k.startswith("blas")})
+        _done.add(key)
+        return True
