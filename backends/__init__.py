@@ -70,3 +70,12 @@ def _sqp_osqp(**options) -> Backend:
 
 
 register_backend("sqp-osqp", _sqp_osqp)
+
+
+def _fatrop(**options) -> Backend:
+    from .fatrop import FatropBackend
+
+    return FatropBackend(**options)
+
+
+register_backend("fatrop", _fatrop)

@@ -22,6 +22,7 @@ __all__ = [
     "rosenbrock",
     "infeasible_disc",
     "cartpole_swingup",
+    "cartpole_swingup_stagewise",
     "HS_PROBLEMS",
 ]
 
@@ -119,6 +120,20 @@ def infeasible_disc() -> TestProblem:
 HS_PROBLEMS = {"hs071": hs071, "hs035": hs035, "hs076": hs076, "hs021": hs021}
 
 
+def _cartpole_dynamics(m_cart: float, m_pole: float, length: float, gravity: float) -> ca.Function:
+    """q = [cart x, pole angle, their rates], u (N) → dq/dt."""
+    q = ca.SX.sym("q", 4)
+    u = ca.SX.sym("u")
+    th, dx, dth = q[1], q[2], q[3]
+    s, c = ca.sin(th), ca.cos(th)
+    den = m_cart + m_pole * (1 - c**2)
+    ddx = (length * m_pole * s * dth**2 + u + m_pole * gravity * c * s) / den
+    ddth = -(length * m_pole * c * s * dth**2 + u * c + (m_cart + m_pole) * gravity * s) / (
+        length * den
+    )
+    return ca.Function("f", [q, u], [ca.vertcat(dx, dth, ddx, ddth)])
+
+
 def cartpole_swingup(
     N: int = 100,
     T: float = 2.0,
@@ -142,18 +157,8 @@ def cartpole_swingup(
     if N < 2:
         raise ValueError("N must be >= 2")
     h = T / (N - 1)
-    q = ca.SX.sym("q", 4)
-    u = ca.SX.sym("u")
-    th, dx, dth = q[1], q[2], q[3]
-    s, c = ca.sin(th), ca.cos(th)
-    den = m_cart + m_pole * (1 - c**2)
-    ddx = (length * m_pole * s * dth**2 + u + m_pole * gravity * c * s) / den
-    ddth = -(length * m_pole * c * s * dth**2 + u * c + (m_cart + m_pole) * gravity * s) / (
-        length * den
-    )
-    qd = ca.vertcat(dx, dth, ddx, ddth)
-    qn = ca.SX.sym("qn", 4)
-    fq = ca.Function("f", [q, u], [qd])
+    fq = _cartpole_dynamics(m_cart, m_pole, length, gravity)
+    q, u, qn = ca.SX.sym("q", 4), ca.SX.sym("u"), ca.SX.sym("qn", 4)
     defect = ca.Function("defect", [q, u, qn], [qn - q - h * fq(qn, u)])
 
     sym = symbolic
@@ -182,4 +187,40 @@ def cartpole_swingup(
         lbg=np.zeros(4 * (N - 1)), ubg=np.zeros(4 * (N - 1)),
         residuals=r, stage_sizes=(5,) * (N - 1) + (4,), name=f"cartpole_N{N}",
     )
+    return TestProblem(nlp)
+
+
+def cartpole_swingup_stagewise(N: int = 100, T: float = 2.0, distance: float = 1.0,
+                               u_max: float = 20.0, x_max: float = 2.0) -> TestProblem:
+    """:func:`cartpole_swingup` in FATROP's form: stage k's controls are (u_k, y_k), y_k the
+    next state, its rows the gap x_{k+1} − y_k = 0 and then the backward-Euler defect
+    y_k − q_k − h f(y_k, u_k) = 0, which depends on stage k's unknowns only. The same
+    optimum as :func:`cartpole_swingup` (its q_{k+1} is y_k here), 4 (N − 1) more unknowns."""
+    if N < 2:
+        raise ValueError("N must be >= 2")
+    h = T / (N - 1)
+    fq = _cartpole_dynamics(1.0, 0.3, 0.5, 9.81)
+    states = [ca.SX.sym(f"q{k}", 4) for k in range(N)]
+    controls = [ca.SX.sym(f"w{k}", 5) for k in range(N - 1)]
+    unknowns, rows = [], []
+    for k in range(N - 1):
+        u, y = controls[k][0], controls[k][1:]
+        unknowns += [states[k], controls[k]]
+        rows += [states[k + 1] - y, y - states[k] - h * fq(y, u)]
+    unknowns.append(states[-1])
+    q_start, q_goal = np.zeros(4), np.array([distance, np.pi, 0.0, 0.0])
+    state_bound = np.array([x_max, INF, INF, INF])
+    control_bound = np.array([u_max, INF, INF, INF, INF])
+    lbx = np.concatenate([q_start] + [-control_bound, -state_bound] * (N - 2)
+                         + [-control_bound, q_goal])
+    ubx = np.concatenate([q_start] + [control_bound, state_bound] * (N - 2)
+                         + [control_bound, q_goal])
+    path = np.outer(q_start, 1 - np.linspace(0.0, 1.0, N)) + np.outer(
+        q_goal, np.linspace(0.0, 1.0, N))
+    x0 = np.concatenate([np.concatenate([path[:, k], [0.0], path[:, k + 1]])
+                         for k in range(N - 1)] + [path[:, -1]])
+    r = np.sqrt(h) * ca.vertcat(*[c[0] for c in controls])
+    nlp = NLP(x=ca.vertcat(*unknowns), f=ca.sumsqr(r), g=ca.vertcat(*rows), lbx=lbx, ubx=ubx,
+              x0=x0, lbg=np.zeros(8 * (N - 1)), ubg=np.zeros(8 * (N - 1)), residuals=r,
+              stage_sizes=(9,) * (N - 1) + (4,), name=f"cartpole_stagewise_N{N}")
     return TestProblem(nlp)

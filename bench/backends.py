@@ -7,7 +7,9 @@
     PYTHONPATH=. python bench/backends.py --problems gait-id --nodes 2 10
 
 Problems are registered in ``PROBLEMS`` as ``name -> (callable(size) -> NLP, default sizes)``
-with :func:`register_problem`.  ``cartpole``: size = nodes.  ``gait-id``: size = trial
+with :func:`register_problem`.  ``cartpole``: size = nodes; ``cartpole-stagewise``: the same
+in FATROP's stage-wise form (the next state a control of the stage before; the only form
+``fatrop`` accepts).  ``gait-id``: size = trial
 seconds (50 nodes per second; 10 s = 501 nodes), the closed-loop identification NLP of
 :mod:`pinid.benchmark` (free gains, x0 = IPOPT stage-0 solution with the gains 30-50 % off the
 truth); ``gait-id-near``: the same with the gains 7.5-12.5 % off; their
@@ -43,6 +45,8 @@ def register_problem(name: str, make: Callable[[int], NLP], sizes: Sequence[int]
 
 
 register_problem("cartpole", lambda N: P.cartpole_swingup(N).nlp, (100, 400, 1000))
+register_problem("cartpole-stagewise", lambda N: P.cartpole_swingup_stagewise(N).nlp,
+                 (100, 400, 1000))
 
 
 def _identification(seconds: int, near: bool = False) -> NLP:

@@ -42,6 +42,22 @@ nodes and 233 against 375 ms at 1001 (the same at 101; ``pinid`` session measure
 30 and 20 iterations from the same point)."""
 
 
+STAGEWISE_ONLY_BACKENDS = ("fatrop",)
+"""Backends that need an NLP posed stage by stage (:mod:`backends.fatrop`): the closed loop is
+not (the gains and each swing's toe-off configuration are unknowns shared by many nodes, and
+backward Euler is implicit in the next state)."""
+
+
+def check_closed_loop_backend(backend) -> None:
+    """Raise :class:`~pinid.errors.InputError` for a backend that cannot solve the closed
+    loop as pinid poses it."""
+    name = backend if isinstance(backend, str) else getattr(backend, "name", "")
+    if str(name).strip().lower() in STAGEWISE_ONLY_BACKENDS:
+        raise InputError("backend", f"{name} needs a stage-wise NLP, and pinid's closed loop is "
+                         "not posed stage by stage (shared gains and toe-off configurations, "
+                         "implicit backward Euler)", "ipopt or sqp-osqp")
+
+
 def masked_torque_rate(tau_open, active: np.ndarray, sample_rate_hz: float):
     """Open-loop torque rates (kN m/s, 6 × (N − 2)) between consecutive active nodes, else 0.
 

@@ -18,7 +18,12 @@ import numpy as np
 from backends import Backend, get_backend
 
 from .anthropometry import Participant
-from .closed_loop import IPOPT_OPTIONS, build_closed_loop_problem, masked_torque_rate
+from .closed_loop import (
+    IPOPT_OPTIONS,
+    build_closed_loop_problem,
+    check_closed_loop_backend,
+    masked_torque_rate,
+)
 from .conventions import GRAVITY_MPS2
 from .errors import InputError, PinidError, check_number
 from .events import gait_events
@@ -187,6 +192,7 @@ def closed_loop_backend(backend: str | Backend = "ipopt", **options) -> Backend:
     same iterations cost 2.2× as much on the MX graph (``expand=False``; ``bench/synth.py
     --duration 4``: 37.1 s against 16.8 s).
     """
+    check_closed_loop_backend(backend)
     if not isinstance(backend, str):
         return backend
     if backend.strip().lower() == "ipopt":

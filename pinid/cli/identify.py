@@ -60,7 +60,7 @@ def add_parser(subcommands) -> argparse.ArgumentParser:
 
     parser = subcommands.add_parser("identify", help="identify controller gains from a trial")
     parser.add_argument("trial", metavar="TRIAL", help="a pinid trial file")
-    parser.add_argument("--backend", default="ipopt", help="NLP backend (ipopt, sqp-osqp, …)")
+    parser.add_argument("--backend", default="ipopt", help="NLP backend (ipopt, sqp-osqp)")
     parser.add_argument("--starts", type=int, default=10, help="starts (default 10)")
     parser.add_argument("--starts-from", default="informed", choices=STARTS_FROM,
                         help="start gains: the data-driven estimate and copies perturbed "

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from backends import Backend, get_backend
 
-from ..closed_loop import IPOPT_OPTIONS
+from ..closed_loop import IPOPT_OPTIONS, check_closed_loop_backend
 
 __all__ = ["ACCEPTABLE_STOP", "POLISH_MAX_ITERATIONS", "identification_backend"]
 
@@ -47,6 +47,7 @@ def identification_backend(backend: str | Backend = "ipopt", acceptable_stop: bo
     override them); pinid 0.1's configuration is ``acceptable_stop=False, separable=False,
     mumps_pivot_order=7``. A :class:`~backends.Backend` object is used as given.
     """
+    check_closed_loop_backend(backend)
     named_ipopt = isinstance(backend, str) and backend.strip().lower() == "ipopt"
     if named_ipopt:
         options = {**IPOPT_OPTIONS, **options}
