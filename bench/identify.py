@@ -30,11 +30,13 @@ each configuration's gains, their differences in the standard errors expected at
 RMS, and the wall-time ratio against the first configuration, all measured in this run.
 
 The scaling runs take 101, 251 and 501 nodes (2, 5 and 10 s at 50 Hz) and 1001 (the 10 s
-resampled to 100 Hz), pose each size's
-identification NLP (its stages limited to ``--iterations``) and time that many IPOPT iterations
-(CasADi's ``t_wall_total``: evaluations and linear algebra, the build not counted), the node
-derivatives compiled at every size (``compile_nodes=True``). The slope is
-the least-squares fit of log(time per iteration) against log(nodes).
+resampled to 100 Hz). Each size's identification NLP is posed from its own start (informed
+gains, seed 1, the preparatory stages solved with the default backend, as a user's start
+does), and ``--iterations`` IPOPT iterations of it are timed (CasADi's ``t_wall_total``:
+evaluations and linear algebra, the build not counted), the node derivatives compiled at every
+size (``compile_nodes=True``). Each size is solved three times from the same point (the same
+iterates); the fastest is kept, the one least disturbed by other jobs on the machine. The slope
+is the least-squares fit of log(time per iteration) against log(nodes).
 """
 
 from __future__ import annotations
@@ -44,7 +46,6 @@ import dataclasses
 import os
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -165,26 +166,31 @@ def compare_configs(trial, model, path, names: list[str]) -> None:
               + ", ".join(f"{n} {s:+.2f}" for n, s in shifts.items()))
 
 
-def scaling(trial, model, path, iterations: int) -> None:
-    print(f"\n{'nodes':>6s} {'iterations':>10s} {'solve s':>8s} {'build s':>8s} "
-          f"{'s/iteration':>12s}")
+def scaling(trial, model, path, iterations: int, repeats: int = 3) -> None:
+    print(f"\n{'nodes':>6s} {'iterations':>10s} {'solve s':>8s} {'evals s':>8s} "
+          f"{'ms/iteration':>12s}  (fastest of {repeats} solves; all, ms/iteration)")
     sizes, per_iteration = [101, 251, 501, 1001], []
     # One configuration at every size: the node derivatives compiled even below the default's
     # 300-node threshold.
     limited = identification_backend("ipopt", acceptable_stop=False, max_iter=iterations,
                                      compile_nodes=True, casadi_options={"record_time": True})
     for nodes in sizes:
-        problem, _, _ = identification_problem(resample(trial, nodes), model, path, seed=1,
-                                               backend=limited)
-        start = time.perf_counter()
-        run = limited.solve(problem.nlp)
-        wall = time.perf_counter() - start
-        if "t_wall_total" not in run.stats:
-            raise SystemExit(f"{nodes} nodes: IPOPT did not run ({run.message})")
-        solve_s = float(run.stats["t_wall_total"])
-        per_iteration.append(solve_s / max(run.iterations, 1))
-        print(f"{nodes:6d} {run.iterations:10d} {solve_s:8.2f} {wall - solve_s:8.2f} "
-              f"{per_iteration[-1]:12.4f}", flush=True)
+        sized = resample(trial, nodes)
+        gains = informed_gains(sized, model, path).gains
+        problem, _, _ = identification_problem(sized, model, path, seed=1, initial_gains=gains)
+        runs = []
+        for _ in range(repeats):
+            run = limited.solve(problem.nlp)
+            if "t_wall_total" not in run.stats:
+                raise SystemExit(f"{nodes} nodes: IPOPT did not run ({run.message})")
+            evaluations = sum(float(value) for key, value in run.stats.items()
+                              if key.startswith("t_wall_nlp_"))
+            runs.append((float(run.stats["t_wall_total"]), evaluations, run.iterations))
+        solve_s, evaluations, count = min(runs)
+        per_iteration.append(solve_s / max(count, 1))
+        every = ", ".join(f"{1e3 * r[0] / max(r[2], 1):.1f}" for r in runs)
+        print(f"{nodes:6d} {count:10d} {solve_s:8.2f} {evaluations:8.2f} "
+              f"{1e3 * per_iteration[-1]:12.1f}  ({every})", flush=True)
     slope = np.polyfit(np.log(sizes), np.log(per_iteration), 1)[0]
     print(f"\nlog-log slope of time per iteration against nodes: {slope:.2f}")
 
