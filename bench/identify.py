@@ -21,6 +21,9 @@ reference start is pinid's default first start: the informed gains, seed 1, the 
   the first run on a body compiles them, later runs load them from the disk cache), MUMPS's
   approximate-minimum-fill ordering (:data:`pinid.closed_loop.IPOPT_OPTIONS`), freed memory
   kept for the next factorisation and one OpenBLAS thread (:mod:`backends.process`);
+- ``plain``: the default with the allocator's and OpenBLAS's own defaults
+  (``reuse_freed_memory=False, blas_threads=None``; process-wide, so it runs before
+  ``default`` and ``cold``);
 - ``cold``: the default with an empty disk cache of compiled node functions (what the first
   identification on a body costs; ``default`` after it loads them).
 
@@ -74,11 +77,16 @@ CONFIGS = {
              lambda: identification_backend("ipopt", acceptable_stop=False, separable=False,
                                             mumps_pivot_order=7, reuse_freed_memory=False,
                                             blas_threads=None)),
-    "default": ("IPOPT's acceptable level, then polished to tol (default)",
-                lambda: identification_backend("ipopt")),
+    "plain": ("the default with the allocator's and OpenBLAS's own defaults",
+              lambda: identification_backend("ipopt", reuse_freed_memory=False,
+                                             blas_threads=None)),
     "cold": ("the default, its node derivatives compiled anew (an empty disk cache)",
              lambda: identification_backend("ipopt")),
+    "default": ("IPOPT's acceptable level, then polished to tol (default)",
+                lambda: identification_backend("ipopt")),
 }
+PROCESS_DEFAULTS = {"full", "plain"}
+"""Configurations that keep the process's allocator and BLAS defaults (backends.process)."""
 STAGES = ("open-loop fit", "fixed gains", "identification")
 
 
@@ -118,9 +126,11 @@ def resample(trial, nodes: int):
 
 
 def compare_configs(trial, model, path, names: list[str]) -> None:
-    if "full" in names[1:]:
-        raise SystemExit("--configs: full must come first (the default's allocator and BLAS "
-                         "settings are process-wide and would carry over to it)")
+    plain = [name in PROCESS_DEFAULTS for name in names]
+    if plain != sorted(plain, reverse=True):
+        raise SystemExit(f"--configs: {', '.join(sorted(PROCESS_DEFAULTS))} must come before the "
+                         "others (the default's allocator and BLAS settings are process-wide "
+                         "and would carry over)")
     start_gains = informed_gains(trial, model, path).gains
     expected = expected_standard_errors(trial, model)
     runs = {}
