@@ -3,7 +3,9 @@ derivatives node by node, :mod:`backends.separable`; torque knots every 0.1 s an
 changes) against the same with the derivatives of the flattened SX graph (``flat``), against
 pinid 0.1's configuration (flat derivatives, no knots at the phase changes: ``v0.1``), against
 pinid before its speed work (also on the MX graph: ``filed``), without the phase knots
-only, and on the MX graph, measured in one run from the same periodic gait.
+only, and on the MX graph, measured in one run from the same periodic gait. ``filed`` and
+``v0.1`` keep the allocator's and OpenBLAS's own defaults (:mod:`backends.process`), so they
+come first.
 
     python bench/synth.py [--duration 4] [--height 1.80 --mass 75 --speed 1.2]
         [--configs filed v0.1 cold default flat no-phase-knots mx]
@@ -28,23 +30,26 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from backends import shared_solvers  # noqa: E402
+from backends import get_backend, shared_solvers  # noqa: E402
 from pinid import Participant  # noqa: E402
 from pinid.benchmark import TimedBackend  # noqa: E402
 from pinid.model import GaitModel  # noqa: E402
 from pinid.periodic import periodic_gait  # noqa: E402
 from pinid.synthetic import closed_loop_backend, make_synthetic_trial  # noqa: E402
 
+_PROCESS_DEFAULTS = {"reuse_freed_memory": False, "blas_threads": None}
+"""The allocator's and OpenBLAS's own defaults (:mod:`backends.process`; process-wide)."""
 CONFIGS = {
+    "filed": ("pinid before its speed work: the MX graph, MUMPS's automatic ordering, no knots "
+              "at the phase changes", {"separable": False, "expand": False,
+                                       "mumps_pivot_order": 7, **_PROCESS_DEFAULTS}, False),
+    "v0.1": ("pinid 0.1: derivatives of the flat SX graph, MUMPS's automatic ordering, no "
+             "knots at the phase changes", {"separable": False, "mumps_pivot_order": 7,
+                                            **_PROCESS_DEFAULTS}, False),
     "default": ("node derivatives, knots at the phase changes (default)",
                 {}, True),
     "flat": ("derivatives of the flat SX graph, knots at the phase changes",
              {"separable": False}, True),
-    "filed": ("pinid before its speed work: the MX graph, MUMPS's automatic ordering, no knots "
-              "at the phase changes", {"separable": False, "expand": False,
-                                       "mumps_pivot_order": 7}, False),
-    "v0.1": ("pinid 0.1: derivatives of the flat SX graph, MUMPS's automatic ordering, no "
-             "knots at the phase changes", {"separable": False, "mumps_pivot_order": 7}, False),
     "no-phase-knots": ("node derivatives, no knots at the phase changes", {}, False),
     "mx": ("MX graph throughout, knots at the phase changes",
            {"separable": False, "expand": False}, True),
@@ -63,10 +68,16 @@ def main() -> None:
     parser.add_argument("--configs", nargs="+", default=list(CONFIGS), choices=list(CONFIGS),
                         help="configurations to compare (the first is the reference)")
     args = parser.parse_args()
+    plain = [_PROCESS_DEFAULTS.items() <= CONFIGS[name][1].items() for name in args.configs]
+    if plain != sorted(plain, reverse=True):
+        parser.error("filed and v0.1 must come before the other configurations (the default's "
+                     "allocator and BLAS settings are process-wide and would carry over)")
     participant = Participant(args.height, args.mass, "bench")
     model = GaitModel.from_participant(participant)
     start = time.perf_counter()
-    gait = periodic_gait(model, args.speed)
+    # Solved with the process's own defaults when a configuration needs them.
+    gait = periodic_gait(model, args.speed,
+                         backend=get_backend("ipopt", **(_PROCESS_DEFAULTS if any(plain) else {})))
     print(f"periodic gait: {time.perf_counter() - start:.1f} s")
     times = {}
     for name in args.configs:
