@@ -48,9 +48,10 @@ class IpoptBackend(Backend):
     NLPs of :data:`backends.separable.COMPILE_FROM_NODES` nodes or more; True; False),
     ``warm_start`` (use the given multipliers via
     ``warm_start_init_point``; default: whenever multipliers are passed),
-    ``reuse_freed_memory`` (default True) and ``blas_threads`` (default 1; None leaves the
-    library's default), process-wide settings applied at the first solve
-    (:mod:`backends.process`: MUMPS's factorisations 25–30 % faster on large NLPs), and
+    ``reuse_freed_memory`` (default True: MUMPS's factorisations 25–30 % faster on large
+    NLPs) and ``blas_threads`` (default None: the library's own, a thread per core; an integer
+    limits casadi's OpenBLAS), process-wide settings applied before the solve
+    (:mod:`backends.process`), and
     ``ipopt_options`` / any other keyword, passed to IPOPT verbatim.  ``casadi_options``
     are passed to ``nlpsol`` itself.
 
@@ -76,7 +77,7 @@ class IpoptBackend(Backend):
         compile_nodes: bool | str = "auto",
         warm_start: bool | None = None,
         reuse_freed_memory: bool = True,
-        blas_threads: int | None = 1,
+        blas_threads: int | None = None,
         ipopt_options: dict[str, Any] | None = None,
         casadi_options: dict[str, Any] | None = None,
         **extra_ipopt_options: Any,
@@ -124,7 +125,7 @@ class IpoptBackend(Backend):
         return {k: v for k, v in self.__dict__.items() if k != "_cache"}
 
     def __setstate__(self, state: dict) -> None:
-        self.__dict__.update({"reuse_freed_memory": True, "blas_threads": 1, **state})
+        self.__dict__.update({"reuse_freed_memory": True, "blas_threads": None, **state})
         self._cache = weakref.WeakKeyDictionary()
 
     # ------------------------------------------------------------------ build

@@ -7,9 +7,13 @@ gives them back with ``munmap``, so every factorisation pays for zero-filling fr
 the kernel. Measured on a 10-s gait identification (2 cores): 4.5 of MUMPS's 5.7 CPU s over
 25 iterations were system time, and keeping freed memory in the heap cut the wall time of the
 linear solves by 25–30 % (5.1 → 3.9 s at 1,001 nodes, 1.31 → 0.99 s at 251). casadi's
-OpenBLAS starts one thread per core, and the extra threads spin in the kernel without making
-the factorisations faster (same wall time, system time 1.2 → 0.0 s) while they take a core
-from whatever else runs, for example the other start of a study.
+OpenBLAS starts one thread per core; on 2 cores the second thread only spun in the kernel
+(system time 1.2 → 0.0 s with one thread, the same wall time) and takes a core from whatever
+else runs, for example a study's other start. Limiting it is not the default: the thread count
+changes MUMPS's rounding, and a closed loop that sits between two solutions may then end in the
+other one (measured: the 1.70-m, 62-kg synthetic trial at 1.6 m/s converged in 135 instead of
+150 iterations to a different motion, on which the default starts no longer recovered the
+gains). Keeping freed memory changes no iterate.
 """
 
 from __future__ import annotations

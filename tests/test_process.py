@@ -19,7 +19,7 @@ def _openblas_threads() -> int:
 
 def test_ipopt_solves_with_one_blas_thread_and_the_same_optimum():
     problem = P.hs071()
-    result = IpoptBackend(tol=1e-10).solve(problem.nlp)
+    result = IpoptBackend(tol=1e-10, blas_threads=1).solve(problem.nlp)
     assert result.converged
     assert result.objective == pytest.approx(problem.f_star, rel=1e-7)
     assert _openblas_threads() == 1
