@@ -16,6 +16,8 @@ class Backend(ABC):
     """A solver for :class:`~backends.nlp.NLP`. Never raises on solver failure."""
 
     name: str = "abstract"
+    needs_stages: bool = False
+    """True for a backend that solves only NLPs posed stage by stage (:mod:`backends.fatrop`)."""
 
     @abstractmethod
     def solve(

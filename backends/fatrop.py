@@ -46,6 +46,7 @@ class FatropBackend(Backend):
     """
 
     name = "fatrop"
+    needs_stages = True
 
     def __init__(self, tol: float = 1e-8, max_iter: int = 3000, constr_viol_tol: float = 1e-6,
                  structure: str = "auto", verbose: bool = False,
@@ -105,16 +106,13 @@ class FatropBackend(Backend):
     def solve(self, nlp, x0=None, lam_g0=None, lam_x0=None) -> Result:
         x0, lam_g0, lam_x0 = self._start(nlp, x0, lam_g0, lam_x0)
         t0 = time.perf_counter()
-        # FATROP does not stop on a NaN at the start (it loops): check f and g there first.
-        f0, g0 = _values(nlp, x0)
-        if not (np.isfinite(f0) and np.isfinite(g0).all()):
-            return Result(x=x0, lam_g=lam_g0, lam_x=lam_x0, objective=float(f0),
-                          constraint_violation=float("nan"), iterations=0,
-                          wall_time_s=time.perf_counter() - t0, status=Status.FAILED,
-                          message="FATROP not started: f or g is not finite at x0",
-                          backend=self.name)
         try:
             solver = self._solver(nlp)
+            # FATROP does not stop on a NaN at the start (it loops): check f and g there first.
+            f0, g0 = solver.oracle()(x0, nlp.p_or_empty())
+            if not (np.isfinite(float(f0)) and np.isfinite(np.asarray(g0, float)).all()):
+                return self._failed(x0, lam_g0, lam_x0, t0,
+                                    "FATROP not started: f or g is not finite at x0")
             args = dict(x0=x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
             if nlp.p is not None:
                 args["p"] = nlp.p_value
@@ -123,10 +121,7 @@ class FatropBackend(Backend):
         except Exception as exc:  # noqa: BLE001 - backends never raise on solver failure
             reason = str(exc) if isinstance(exc, _NotStagewise) else (
                 f"FATROP crashed: {type(exc).__name__}: {_reason(exc)}")
-            return Result(x=x0, lam_g=lam_g0, lam_x=lam_x0, objective=float("nan"),
-                          constraint_violation=float("nan"), iterations=0,
-                          wall_time_s=time.perf_counter() - t0, status=Status.FAILED,
-                          message=reason, backend=self.name)
+            return self._failed(x0, lam_g0, lam_x0, t0, reason)
         x = np.asarray(sol["x"]).reshape(-1)
         g = np.asarray(sol["g"]).reshape(-1)
         violation = max(bound_violation(x, nlp.lbx, nlp.ubx), bound_violation(g, nlp.lbg, nlp.ubg))
@@ -137,6 +132,12 @@ class FatropBackend(Backend):
                       constraint_violation=violation, iterations=iterations,
                       wall_time_s=time.perf_counter() - t0, status=status, message=message,
                       backend=self.name, stats=dict(stats))
+
+    def _failed(self, x0, lam_g0, lam_x0, t0: float, message: str) -> Result:
+        return Result(x=x0, lam_g=lam_g0, lam_x=lam_x0, objective=float("nan"),
+                      constraint_violation=float("nan"), iterations=0,
+                      wall_time_s=time.perf_counter() - t0, status=Status.FAILED,
+                      message=message, backend=self.name)
 
     def _status(self, stats: dict, iterations: int, violation: float) -> tuple[Status, str]:
         code = stats.get("return_status")
@@ -178,13 +179,6 @@ def _captured_stderr():
             sink.seek(0)
             lines.extend(stream.getvalue().splitlines())
             lines.extend(sink.read().decode(errors="replace").splitlines())
-
-
-def _values(nlp: NLP, x0: np.ndarray) -> tuple[float, np.ndarray]:
-    inputs = [nlp.x] + ([nlp.p] if nlp.p is not None else [])
-    values = [x0] + ([nlp.p_value] if nlp.p is not None else [])
-    f, g = ca.Function("start", inputs, [nlp.f, nlp.g])(*values)
-    return float(f), np.asarray(g, dtype=float).reshape(-1)
 
 
 def _reason(exc: BaseException) -> str:

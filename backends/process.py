@@ -32,15 +32,17 @@ KEPT_FREE_BYTES = 1 << 30
 """Free memory at the top of the heap that glibc keeps before it returns any (1 GiB)."""
 
 _lock = threading.Lock()
-_done: set[str] = set()
+_memory_kept = False
+_blas_threads: int | None = None
 
 
 def reuse_freed_memory() -> bool:
     """Have glibc serve large blocks from the heap and keep up to :data:`KEPT_FREE_BYTES`
     freed, so a block freed by one factorisation is reused by the next without new page
     faults. Process-wide and lasting; a no-op (False) without glibc."""
+    global _memory_kept
     with _lock:
-        if "memory" in _done:
+        if _memory_kept:
             return True
         if not sys.platform.startswith("linux"):
             return False
@@ -52,7 +54,7 @@ def reuse_freed_memory() -> bool:
         mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
         if not (mallopt(_M_MMAP_MAX, 0) and mallopt(_M_TRIM_THRESHOLD, KEPT_FREE_BYTES)):
             return False
-        _done.add("memory")
+        _memory_kept = True
         return True
 
 
@@ -61,9 +63,9 @@ def set_blas_threads(threads: int) -> bool:
     Process-wide; numpy's own BLAS is not touched. False if that library is not found."""
     if int(threads) < 1:
         raise ValueError(f"blas_threads must be at least 1, got {threads!r}")
-    key = f"blas{int(threads)}"
+    global _blas_threads
     with _lock:
-        if key in _done:
+        if _blas_threads == int(threads):
             return True
         import casadi
 
@@ -74,6 +76,5 @@ def set_blas_threads(threads: int) -> bool:
             library.openblas_set_num_threads(int(threads))
         except (OSError, AttributeError):
             return False
-        _done.difference_update({k for k in _done if k.startswith("blas")})
-        _done.add(key)
+        _blas_threads = int(threads)
         return True

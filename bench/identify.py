@@ -12,18 +12,17 @@ reference start is pinid's default first start: the informed gains, seed 1, the 
 
 - ``full``: pinid 0.1's configuration: every stage solved to IPOPT's ``tol`` in one solve
   (``identification_backend("ipopt", acceptable_stop=False, separable=False,
-  mumps_pivot_order=7, reuse_freed_memory=False, blas_threads=None)``), the derivatives
-  generated from the flattened graph, MUMPS's automatic ordering, the allocator's and
-  OpenBLAS's own defaults (those settings are process-wide, so ``full`` runs first);
+  mumps_pivot_order=7, reuse_freed_memory=False)``), the derivatives generated from the
+  flattened graph, MUMPS's automatic ordering, the allocator's defaults (a process-wide
+  setting, so ``full`` runs first);
 - ``default``: ``identification_backend("ipopt")``, each solve stopped at IPOPT's acceptable
   level (:data:`pinid.identification.ACCEPTABLE_STOP`), then polished to ``tol`` warm-started
   from there; the dynamics' derivatives node by node and compiled (:mod:`backends.separable`;
   the first run on a body compiles them, later runs load them from the disk cache), MUMPS's
   approximate-minimum-fill ordering (:data:`pinid.closed_loop.IPOPT_OPTIONS`), freed memory
-  kept for the next factorisation and one OpenBLAS thread (:mod:`backends.process`);
-- ``plain``: the default with the allocator's and OpenBLAS's own defaults
-  (``reuse_freed_memory=False, blas_threads=None``; process-wide, so it runs before
-  ``default`` and ``cold``);
+  kept for the next factorisation (:mod:`backends.process`);
+- ``plain``: the default with the allocator's defaults (``reuse_freed_memory=False``;
+  process-wide, so it runs before ``default`` and ``cold``);
 - ``cold``: the default with an empty disk cache of compiled node functions (what the first
   identification on a body costs; ``default`` after it loads them).
 
@@ -75,18 +74,16 @@ from pinid.trial import load_trial, save_trial  # noqa: E402
 CONFIGS = {
     "full": ("every stage to IPOPT's tol in one solve, derivatives of the flat graph",
              lambda: identification_backend("ipopt", acceptable_stop=False, separable=False,
-                                            mumps_pivot_order=7, reuse_freed_memory=False,
-                                            blas_threads=None)),
-    "plain": ("the default with the allocator's and OpenBLAS's own defaults",
-              lambda: identification_backend("ipopt", reuse_freed_memory=False,
-                                             blas_threads=None)),
+                                            mumps_pivot_order=7, reuse_freed_memory=False)),
+    "plain": ("the default with the allocator's defaults",
+              lambda: identification_backend("ipopt", reuse_freed_memory=False)),
     "cold": ("the default, its node derivatives compiled anew (an empty disk cache)",
              lambda: identification_backend("ipopt")),
     "default": ("IPOPT's acceptable level, then polished to tol (default)",
                 lambda: identification_backend("ipopt")),
 }
 PROCESS_DEFAULTS = {"full", "plain"}
-"""Configurations that keep the process's allocator and BLAS defaults (backends.process)."""
+"""Configurations that keep the process's allocator defaults (backends.process)."""
 STAGES = ("open-loop fit", "fixed gains", "identification")
 
 
@@ -129,7 +126,7 @@ def compare_configs(trial, model, path, names: list[str]) -> None:
     plain = [name in PROCESS_DEFAULTS for name in names]
     if plain != sorted(plain, reverse=True):
         raise SystemExit(f"--configs: {', '.join(sorted(PROCESS_DEFAULTS))} must come before the "
-                         "others (the default's allocator and BLAS settings are process-wide "
+                         "others (the default's allocator setting is process-wide "
                          "and would carry over)")
     start_gains = informed_gains(trial, model, path).gains
     expected = expected_standard_errors(trial, model)

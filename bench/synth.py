@@ -4,7 +4,7 @@ changes) against the same with the derivatives of the flattened SX graph (``flat
 pinid 0.1's configuration (flat derivatives, no knots at the phase changes: ``v0.1``), against
 pinid before its speed work (also on the MX graph: ``filed``), without the phase knots
 only, and on the MX graph, measured in one run from the same periodic gait. ``filed`` and
-``v0.1`` keep the allocator's and OpenBLAS's own defaults (:mod:`backends.process`), so they
+``v0.1`` keep the allocator's defaults (:mod:`backends.process`), so they
 come first.
 
     python bench/synth.py [--duration 4] [--height 1.80 --mass 75 --speed 1.2]
@@ -37,8 +37,8 @@ from pinid.model import GaitModel  # noqa: E402
 from pinid.periodic import periodic_gait  # noqa: E402
 from pinid.synthetic import closed_loop_backend, make_synthetic_trial  # noqa: E402
 
-_PROCESS_DEFAULTS = {"reuse_freed_memory": False, "blas_threads": None}
-"""The allocator's and OpenBLAS's own defaults (:mod:`backends.process`; process-wide)."""
+_PROCESS_DEFAULTS = {"reuse_freed_memory": False}
+"""The allocator's defaults (:mod:`backends.process`; process-wide)."""
 CONFIGS = {
     "filed": ("pinid before its speed work: the MX graph, MUMPS's automatic ordering, no knots "
               "at the phase changes", {"separable": False, "expand": False,
@@ -71,7 +71,7 @@ def main() -> None:
     plain = [_PROCESS_DEFAULTS.items() <= CONFIGS[name][1].items() for name in args.configs]
     if plain != sorted(plain, reverse=True):
         parser.error("filed and v0.1 must come before the other configurations (the default's "
-                     "allocator and BLAS settings are process-wide and would carry over)")
+                     "allocator setting is process-wide and would carry over)")
     participant = Participant(args.height, args.mass, "bench")
     model = GaitModel.from_participant(participant)
     start = time.perf_counter()

@@ -17,7 +17,7 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse import csc_matrix
 
-from backends import NLP
+from backends import NLP, Backend
 from backends.separable import NodeGroup, SeparableRows
 
 from .collocation import LeastSquares, ResidualTerm, Variables, node_defect_function
@@ -42,20 +42,16 @@ nodes and 233 against 375 ms at 1001 (the same at 101; ``pinid`` session measure
 30 and 20 iterations from the same point)."""
 
 
-STAGEWISE_ONLY_BACKENDS = ("fatrop",)
-"""Backends that need an NLP posed stage by stage (:mod:`backends.fatrop`): the closed loop is
-not (the gains and each swing's toe-off configuration are unknowns shared by many nodes, and
-backward Euler is implicit in the next state)."""
-
-
-def check_closed_loop_backend(backend) -> None:
-    """Raise :class:`~pinid.errors.InputError` for a backend that cannot solve the closed
-    loop as pinid poses it."""
-    name = backend if isinstance(backend, str) else getattr(backend, "name", "")
-    if str(name).strip().lower() in STAGEWISE_ONLY_BACKENDS:
-        raise InputError("backend", f"{name} needs a stage-wise NLP, and pinid's closed loop is "
-                         "not posed stage by stage (shared gains and toe-off configurations, "
-                         "implicit backward Euler)", "ipopt or sqp-osqp")
+def check_closed_loop_backend(backend: Backend) -> Backend:
+    """``backend``, or an :class:`~pinid.errors.InputError` if it solves only NLPs posed stage
+    by stage (:attr:`backends.Backend.needs_stages`): the closed loop is not (the gains and each
+    swing's toe-off configuration are unknowns shared by many nodes, and backward Euler is
+    implicit in the next state)."""
+    if getattr(backend, "needs_stages", False):
+        raise InputError("backend", f"{backend.name} needs a stage-wise NLP, and pinid's closed "
+                         "loop is not posed stage by stage (shared gains and toe-off "
+                         "configurations, implicit backward Euler)", "ipopt or sqp-osqp")
+    return backend
 
 
 def masked_torque_rate(tau_open, active: np.ndarray, sample_rate_hz: float):

@@ -192,12 +192,12 @@ def closed_loop_backend(backend: str | Backend = "ipopt", **options) -> Backend:
     same iterations cost 2.2× as much on the MX graph (``expand=False``; ``bench/synth.py
     --duration 4``: 37.1 s against 16.8 s).
     """
-    check_closed_loop_backend(backend)
     if not isinstance(backend, str):
-        return backend
+        return check_closed_loop_backend(backend)
     if backend.strip().lower() == "ipopt":
         options = {**IPOPT_OPTIONS, **options}
-    return get_backend(backend, **{"constr_viol_tol": 1e-10, **options})
+    return check_closed_loop_backend(
+        get_backend(backend, **{"constr_viol_tol": 1e-10, **options}))
 
 
 def _solve_with_settled_phases(model, time_s, belt, schedule, path, target, guess, settings,

@@ -47,14 +47,13 @@ def identification_backend(backend: str | Backend = "ipopt", acceptable_stop: bo
     override them); pinid 0.1's configuration is ``acceptable_stop=False, separable=False,
     mumps_pivot_order=7``. A :class:`~backends.Backend` object is used as given.
     """
-    check_closed_loop_backend(backend)
     named_ipopt = isinstance(backend, str) and backend.strip().lower() == "ipopt"
     if named_ipopt:
         options = {**IPOPT_OPTIONS, **options}
     if acceptable_stop is None:
         acceptable_stop = named_ipopt
     if not acceptable_stop:
-        return get_backend(backend, **options)
+        return check_closed_loop_backend(get_backend(backend, **options))
     if not named_ipopt:
         raise ValueError("acceptable_stop is an IPOPT option; pass backend='ipopt'")
     from backends.polish import PolishedBackend
