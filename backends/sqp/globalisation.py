@@ -14,7 +14,7 @@ from .model import Model
 from .options import GlobalisationOptions, HessianOptions
 from .termination import violation
 
-__all__ = ["merit_penalty", "LineSearch", "merit_line_search", "restoration_line_search",
+__all__ = ["Filter", "merit_penalty", "LineSearch", "merit_line_search", "restoration_line_search",
            "drop_box", "update_trust_radius", "update_regularisation"]
 
 
@@ -142,3 +142,77 @@ def update_regularisation(hess: HessianOptions, fin, hnz, alpha: float,
             fin.delta = 0.0
     elif alpha < 1.0 and hess.delta_on_short_step:
         fin.delta = max(hess.delta_increase * fin.delta, hess.delta_first * sc)
+
+
+class Filter:
+    """The filter of Waechter & Biegler's line search: (theta, f) pairs that trial points
+    must not be dominated by, theta = ||viol(g)||_1.  One per solve."""
+
+    def __init__(self, glob: GlobalisationOptions, theta0: float):
+        self.glob = glob
+        scale = max(1.0, theta0)
+        self.theta_max = glob.filter_theta_max * scale
+        self.theta_min = glob.filter_theta_min * scale
+        self.entries: list[tuple[float, float]] = []
+
+    def acceptable(self, theta: float, f: float) -> bool:
+        """Not dominated by a filter entry and below theta_max."""
+        if theta > self.theta_max:
+            return False
+        return all(theta < t or f < fj for t, fj in self.entries)
+
+    def add(self, theta: float, f: float) -> None:
+        """Add the margin-shifted pair of the current iterate; drop entries it dominates."""
+        g = self.glob
+        t, fj = (1.0 - g.filter_gamma_theta) * theta, f - g.filter_gamma_f * theta
+        self.entries = [(a, b) for a, b in self.entries if not (a >= t and b >= fj)]
+        self.entries.append((t, fj))
+
+    def search(self, model: Model, box, g_bounds, x, d, f: float, theta: float, gd: float,
+               second_order: Callable | None) -> tuple[LineSearch, bool]:
+        """Backtracking from x along d (f, theta and grad f'd at x); ``second_order(g(x+d))``
+        gives (QPResult, correction) of a corrected step, tried once after a rejected full
+        step that did not reduce theta.  Returns (outcome, f-type step)."""
+        glob = self.glob
+        lbx, ubx = box
+        lbg, ubg = g_bounds
+        noise = 10.0 * np.finfo(float).eps * max(1.0, abs(f)) * np.sqrt(max(model.n, 1))
+        switching_base = theta <= self.theta_min and gd < 0
+
+        def accept(alpha, ft, thetat):
+            if not (np.isfinite(ft) and np.isfinite(thetat)):
+                return None
+            if not self.acceptable(thetat, ft):
+                return None
+            f_type = switching_base and alpha * (-gd) ** glob.filter_s_f > \
+                theta ** glob.filter_s_theta
+            if f_type:
+                if ft <= f + glob.armijo * alpha * gd + noise:
+                    return True
+                return None
+            if thetat <= (1.0 - glob.filter_gamma_theta) * theta or \
+                    ft <= f - glob.filter_gamma_f * theta + noise:
+                return False
+            return None
+
+        alpha = 1.0
+        xt = x
+        while alpha >= glob.alpha_min:
+            xt = np.clip(x + alpha * d, lbx, ubx)
+            ft, gt = model.fg(xt)
+            thetat = float(violation(gt, lbg, ubg).sum()) if np.isfinite(gt).all() else np.inf
+            kind = accept(alpha, ft, thetat)
+            if kind is not None:
+                return LineSearch(True, alpha, xt), kind
+            if alpha == 1.0 and second_order is not None and thetat >= theta:
+                qs, corr = second_order(gt)
+                if qs.ok:
+                    xs = np.clip(x + qs.d, lbx, ubx)
+                    fs, gs = model.fg(xs)
+                    thetas = (float(violation(gs, lbg, ubg).sum()) if np.isfinite(gs).all()
+                              else np.inf)
+                    kind = accept(1.0, fs, thetas)
+                    if kind is not None:
+                        return LineSearch(True, 1.0, xs, (qs, corr)), kind
+            alpha *= glob.backtrack
+        return LineSearch(False, alpha, xt), False

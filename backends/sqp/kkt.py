@@ -66,7 +66,7 @@ class DirectKKT:
             self.pos_gt = pos(self.g_c[goff], self.g_r[goff])
             self.g_off = goff
         self.delta_last = 0.0
-        self.delta_min = 1e-20
+        self.delta_min = 1e-20  # smallest delta tried (the SQP sets its option)
         self.n_fact = 0
         self._key = None
 
@@ -120,10 +120,13 @@ class DirectKKT:
         """Factorise K with IPOPT's inertia correction: delta grows until the inertia is
         right.  Returns (Kx, lu, delta), lu None if no delta <= delta_max works."""
         if delta == 0.0 and self.delta_last > 0.0:
-            # IPOPT tries delta = 0 first; here the last correction was needed, and a
-            # zero-curvature variable makes the unpivoted LDL' singular at delta = 0
-            delta = max(self.delta_min, self.delta_last / 3.0)
-        first = delta == 0.0
+            # IPOPT tries delta = 0 first; here the last correction was needed
+            delta = self.delta_last / 3.0
+        # never below delta_min: at delta = 0 a zero-curvature variable gives a zero pivot,
+        # and SuperLU then pivots off the diagonal (measured: 6.5 s and 75x the fill of
+        # the next factorisation on the 1,000-node cart-pole)
+        delta = max(delta, self.delta_min)
+        fresh = self.delta_last == 0.0
         for k in range(max_delta_trials):
             key = (delta, elim.tobytes(), row_on.tobytes())
             c = self._key
@@ -134,11 +137,10 @@ class DirectKKT:
             self._key = (hnz, jnz, key, Kx, lu) if good else None
             if good:
                 return Kx, lu, delta
-            if delta == 0.0:
-                delta = 1e-4 if self.delta_last == 0.0 else max(self.delta_min,
-                                                                 self.delta_last / 3)
+            if k == 0 and fresh:
+                delta = max(delta, 1e-4)  # IPOPT's first correction
             else:
-                delta *= 100.0 if first and self.delta_last == 0.0 and k == 1 else 8.0
+                delta *= 100.0 if fresh and k == 1 else 8.0
             if delta > delta_max:
                 break
         return None, None, delta

@@ -10,6 +10,7 @@ import numpy as np
 from ..result import Result, Status, bound_violation
 from .convexify import unaugment
 from .globalisation import (
+    Filter,
     drop_box,
     merit_line_search,
     merit_penalty,
@@ -92,7 +93,7 @@ class SqpLoop:
         self.log: list[dict] = []
         self.prof = {"eval": 0.0, "hess": 0.0, "convexify": 0.0, "qp": 0.0, "qp_iters": 0,
                      "line_search": 0.0, "kkt": 0.0, "gn_iters": 0, "direct": 0.0,
-                     "direct_steps": 0, "direct_fallbacks": 0}
+                     "direct_steps": 0, "direct_fallbacks": 0, "filter_rejections": 0}
         self.state = LoopState(nu=opts.globalisation.nu0,
                                rho_lm=opts.infeasibility.restoration_prox,
                                trust_radius=opts.globalisation.trust_radius,
@@ -100,11 +101,13 @@ class SqpLoop:
                                fin=FinslerState(0.0, opts.hessian.delta_init))
         self.termination = Termination(opts.termination)
         self.kkt = None
-        if opts.qp.direct_qp and model.m > 0 and model.eq_rows.size == model.m:
+        if opts.qp.direct_qp and model.m > 0 and (
+                opts.qp.direct_inequalities or model.eq_rows.size == model.m):
             # (only for equality-constrained NLPs with bounds: with inequality rows the
             # infeasible-linearisation machinery is tuned to OSQP's own answers)
             self.kkt = model.kkt()
             self.kkt.delta_last = 0.0  # each solve starts afresh (repeatable)
+            self.kkt.delta_min = opts.qp.direct_delta_min
             self.fact0 = self.kkt.n_fact
         self.builder = SubproblemBuilder(opts, nlp, model, self.kkt, self.prof, self.qp.nrows)
         self.prof["build"] = time.perf_counter() - t0  # CasADi functions, patterns
@@ -125,6 +128,8 @@ class SqpLoop:
                   f"  nnz(P)={model.nnz_p}")
             print(" iter        objective    inf_pr    inf_du   overall  alpha    nu    "
                   "qp_it   qp_ms  status")
+        self.filter = Filter(self.opts.globalisation,
+                             float(violation(p.g, self.nlp.lbg, self.nlp.ubg).sum()))
         while self._iteration():
             pass
         return self._result()
@@ -272,8 +277,17 @@ class SqpLoop:
         if self.opts.globalisation.soc and model.m > 0 and not out.relaxed:
             def soc(gt):
                 return self._second_order(sub, qplog, out, jd, gt, (d, y_g, y_x))
-        ls = merit_line_search(self.opts.globalisation, model, (nlp.lbx, nlp.ubx),
-                               (nlp.lbg, nlp.ubg), p.x, d, st.nu, phi0, dphi, soc)
+        box, g_bounds = (nlp.lbx, nlp.ubx), (nlp.lbg, nlp.ubg)
+        ls = None
+        if self.opts.globalisation.line_search == "filter":
+            ls, f_type = self.filter.search(model, box, g_bounds, p.x, d, p.f, sub.viol1,
+                                            float(sub.gf @ d), soc)
+            if ls.accepted and not f_type:
+                self.filter.add(sub.viol1, p.f)
+            self.prof["filter_rejections"] += not ls.accepted
+        if ls is None or not ls.accepted:
+            ls = merit_line_search(self.opts.globalisation, model, box, g_bounds, p.x, d,
+                                   st.nu, phi0, dphi, soc)
         self.prof["line_search"] += time.perf_counter() - tl
         if ls.soc is not None:
             qs, corr = ls.soc

@@ -102,8 +102,29 @@ class HessianOptions:
 
 @dataclass(frozen=True)
 class GlobalisationOptions:
-    """l1 merit line search phi = f + nu ||viol(g)||_1, optional box trust region."""
+    """Line search and trust region.
 
+    ``line_search="filter"``: the filter line search of Waechter & Biegler (Math. Program.
+    106, 2006, sec. 2.3; SIAM J. Optim. 16, 2005, for SQP), without a barrier term: a trial
+    point is accepted if no earlier (theta, f) pair dominates it and it reduces theta or f
+    by a margin; near feasibility, where the step decreases f enough (switching condition),
+    it must satisfy Armijo's condition on f instead.  A rejected full step is corrected once
+    (second-order correction).  When no step length passes, the l1 merit line search
+    phi = f + nu ||viol(g)||_1 (Byrd-Nocedal-Waltz penalty) is tried from the same step.
+    ``"merit"``: the l1 merit line search only.  Optional box trust region.
+    """
+
+    line_search: str = "filter"  # "filter" (Waechter-Biegler filter on (theta, f), the
+    # l1 merit as fallback) or "merit" (l1 merit only)
+    filter_gamma_theta: float = 1e-5  # filter margin on the violation theta = ||viol(g)||_1
+    filter_gamma_f: float = 1e-8  # filter margin on f (x theta)
+    filter_theta_max: float = 1.0  # largest violation accepted (x max(1, theta at x0));
+    # IPOPT's 1e4 let the first step from a feasible identification start (multipliers 0)
+    # throw the gains and end at a violation of 4.6 (measured on S1's 10-s trial)
+    filter_theta_min: float = 1e-4  # below this violation (x max(1, theta at x0)) a step
+    # that decreases f must satisfy Armijo's condition on f (an "f-type" step)
+    filter_s_theta: float = 1.1  # switching-condition exponent on theta
+    filter_s_f: float = 2.3  # switching-condition exponent on the decrease of f
     nu0: float = 1.0  # initial merit penalty
     nu_max: float = 1e10  # largest merit penalty
     armijo: float = 1e-4  # sufficient-decrease fraction of the directional derivative
@@ -118,6 +139,7 @@ class GlobalisationOptions:
     def __post_init__(self):
         _coerce(self)
         _choice("dual_step", self.dual_step, ("damped", "full"))
+        _choice("line_search", self.line_search, ("filter", "merit"))
 
 
 @dataclass(frozen=True)
@@ -157,6 +179,9 @@ class QPOptions:
     osqp: Mapping[str, Any] = field(default_factory=dict)  # OSQP settings (names as OSQP's)
     direct_qp: bool = True  # try the direct KKT solve first (equality-constrained NLPs)
     direct_max_tries: int = 4  # active-set corrections before OSQP takes over
+    direct_delta_min: float = 1e-9  # smallest nonzero inertia correction of the direct solve
+    # (absolute); an unpivoted LDL' of a singular Hessian block needs it
+    direct_inequalities: bool = True  # the direct solve also for NLPs with inequality rows
 
     def __post_init__(self):
         _coerce(self)
