@@ -12,7 +12,11 @@ in FATROP's stage-wise form (the next state a control of the stage before; the o
 ``fatrop`` accepts).  ``gait-id``: size = trial
 seconds (50 nodes per second; 10 s = 501 nodes), the closed-loop identification NLP of
 :mod:`pinid.benchmark` (free gains, x0 = IPOPT stage-0 solution with the gains 30-50 % off the
-truth); ``gait-id-near``: the same with the gains 7.5-12.5 % off; their
+truth); ``gait-id-near``: the same with the gains 7.5-12.5 % off; ``gait-id-default``: the
+identification ``pinid identify`` solves (pinid's default formulation: torque knots,
+contact-phase rows) on the 10-s trial ``pinid synth`` makes, from a user's start (the stages
+solved with IPOPT, the gains 30-50 % off), IPOPT with pinid's options, sqp-osqp with its
+defaults; their
 synthetic trial is made once (about two minutes) and cached in ``$PINID_BENCH_CACHE``.
 Each (problem, size, backend) is solved once to build/cache the solver, then timed over
 ``--repeat`` solves (best wall time is reported; the first, cold, solve is shown too).
@@ -62,7 +66,22 @@ def _gait_sqp_options() -> dict:
     return dict(SQP_OPTIONS)
 
 
+def _default_identification(seconds: int) -> NLP:
+    from pinid.benchmark import START_GAINS, default_identification_benchmark
+
+    return default_identification_benchmark(float(seconds), progress=True,
+                                            start_gains=START_GAINS).nlp
+
+
 register_problem("gait-id", _identification, (10,), {"sqp-osqp": _gait_sqp_options()})
+def _ipopt_identification_options() -> dict:
+    from pinid.closed_loop import IPOPT_OPTIONS
+
+    return dict(IPOPT_OPTIONS)
+
+
+register_problem("gait-id-default", _default_identification, (10,),
+                 {"ipopt": _ipopt_identification_options()})
 register_problem("gait-id-near", lambda s: _identification(s, near=True), (10,),
                  {"sqp-osqp": _gait_sqp_options()})
 

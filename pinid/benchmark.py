@@ -8,8 +8,10 @@ fixed start: :data:`START_GAINS` (30-50 % off the truth) or :data:`NEAR_START_GA
 
 It is the *paper's* formulation (:data:`FORMULATION`: one open-loop torque per node, no
 contact constraints, a torque-rate prior 0.1; :data:`STRATEGY`: no fixed-gain stage) on a trial
-whose open-loop torques are free per node — the problem sqp-osqp was developed on. On pinid's
-default formulation (knotted torques, contact-phase rows) sqp-osqp does not converge.
+whose open-loop torques are free per node — the problem sqp-osqp was developed on.
+:func:`default_identification_benchmark` is the identification ``pinid identify`` solves
+(pinid's default formulation: knotted torques, contact-phase rows; its stages solved with
+IPOPT) on the trial ``pinid synth`` makes for the same body.
 
 The 10-s synthetic trial takes about two minutes to make; it is cached as JSON in
 ``$PINID_BENCH_CACHE`` (default ``$TMPDIR/pinid-bench``, i.e. ``/tmp/pinid-bench``). Shorter
@@ -148,6 +150,46 @@ def identification_benchmark(seconds: float = DURATION_S, progress: bool = False
                                                initial_gains=start_gains,
                                                formulation=FORMULATION, strategy=STRATEGY,
                                                backend="ipopt")
+        _CACHE[key] = problem
+    return _CACHE[key]
+
+
+def default_trial(progress: bool = False) -> Trial:
+    """The 10-s trial of the reference body as ``pinid synth`` makes it (its default torque
+    knots; the trial ``bench/identify.py`` uses, from the same cache file)."""
+    if "default_trial" in _CACHE:
+        return _CACHE["default_trial"]
+    path = cache_dir() / (f"identify_S1_1.80m_75kg_{SPEED_MPS:.1f}mps_{DURATION_S:.0f}s"
+                          f"_seed{SEED}.json")
+    if path.exists():
+        trial = load_trial(path)
+    else:
+        from .synthetic import make_synthetic_trial
+
+        if progress:
+            print(f"making the {DURATION_S:.0f}-s synthetic trial (cached in {path}) ...",
+                  flush=True)
+        trial = make_synthetic_trial(reference_model(), PARTICIPANT, SPEED_MPS, DURATION_S,
+                                     seed=SEED, progress=progress).trial
+        save_trial(trial, path)
+    _CACHE["default_trial"] = trial
+    return trial
+
+
+def default_identification_benchmark(seconds: float = DURATION_S, progress: bool = False,
+                                     start_gains: Gains = START_GAINS):
+    """The identification ``pinid identify`` solves (pinid's default formulation and start
+    strategy) on the first ``seconds`` of :func:`default_trial`, its x0 a user's start: the
+    stages (open-loop fit, closed loop with the gains held at ``start_gains``) solved with
+    IPOPT. Cached per duration and start. Returns a ClosedLoopProblem."""
+    key = ("default", float(seconds), tuple(start_gains.to_array()))
+    if key not in _CACHE:
+        trial = default_trial(progress)
+        if seconds < trial.duration_s - 1e-9:
+            trial = crop_trial(trial, seconds)
+        path = SwingPath.from_dict(trial.truth["swing_path"])
+        problem, _, _ = identification_problem(trial, reference_model(), path, seed=SEED,
+                                               initial_gains=start_gains, backend="ipopt")
         _CACHE[key] = problem
     return _CACHE[key]
 

@@ -164,3 +164,49 @@ def test_tolerances_passable():
     tight = get_backend("sqp-osqp", tol=1e-10).solve(P.hs071().nlp)
     assert loose.converged and tight.converged
     assert loose.iterations <= tight.iterations
+
+
+def test_filter_rejects_dominated_points_and_large_violations():
+    from backends.sqp.globalisation import Filter
+
+    flt = Filter(GlobalisationOptions(), theta0=0.0)  # theta_max = 1 x max(1, 0)
+    assert flt.acceptable(0.5, 10.0)
+    assert not flt.acceptable(1.5, -1e9)  # above theta_max, however low f
+    flt.add(0.5, 2.0)
+    assert not flt.acceptable(0.6, 2.5)  # dominated: more violation and higher f
+    assert flt.acceptable(0.6, 1.0) and flt.acceptable(0.1, 5.0)
+    flt.add(0.1, 1.0)  # dominates (0.5, 2.0): that entry goes
+    assert len(flt.entries) == 1
+
+
+def test_filter_and_merit_reach_the_same_optimum():
+    nlp = P.cartpole_swingup(100).nlp
+    filt = get_backend("sqp-osqp").solve(nlp)
+    merit = get_backend("sqp-osqp", line_search="merit").solve(nlp)
+    assert filt.converged and merit.converged, (filt.message, merit.message)
+    assert filt.objective == pytest.approx(merit.objective, rel=1e-8)
+    with pytest.raises(ValueError, match="line_search"):
+        SqpOsqpBackend(line_search="trust")
+
+
+def test_direct_solve_takes_inequality_rows():
+    """An NLP with inequality rows: the QPs are solved by the direct KKT solve with the
+    inequality rows in its active set, to the same optimum as OSQP alone and IPOPT."""
+    import casadi as ca
+
+    from backends import NLP
+
+    x = ca.SX.sym("x", 3)
+    nlp = NLP(x=x, f=(x[0] - 2) ** 2 + (x[1] - 1) ** 2 + x[2] ** 2,
+              g=ca.vertcat(x[0] + x[1] + x[2] - 1, x[0] ** 2 + x[1] ** 2),
+              lbg=np.array([0.0, -np.inf]), ubg=np.array([0.0, 1.0]),
+              lbx=np.full(3, -5.0), ubx=np.full(3, 5.0), x0=np.array([0.5, 0.5, 0.0]))
+    ref = get_backend("ipopt").solve(nlp)
+    direct = get_backend("sqp-osqp").solve(nlp)
+    plain = get_backend("sqp-osqp", direct_inequalities=False).solve(nlp)
+    assert direct.converged and plain.converged
+    assert direct.stats["profile"]["direct_steps"] == direct.iterations
+    assert plain.stats["profile"]["direct_steps"] == 0
+    np.testing.assert_allclose(direct.x, ref.x, atol=1e-6)
+    np.testing.assert_allclose(plain.x, ref.x, atol=1e-5)
+    assert direct.lam_g[1] > 0.1  # the inequality is active at the optimum

@@ -16,13 +16,17 @@ QP at iterate x with multipliers lam (CasADi sign convention, L = f + lam_g'g + 
   CSC) and A = [J; E] (E selects bounded variables) have fixed sparsity patterns with
   structural zeros kept, so every ``update(Px=..., Ax=...)`` has the same lengths.  Primal
   and dual warm starts, accuracy tightened with the KKT error, polishing near the end.
-* Direct KKT acceleration (:mod:`.kkt`; equality-constrained NLPs with bounds): the QP
-  restricted to a guessed active set is solved by one sparse LDU of its KKT matrix with
+* Direct KKT acceleration (:mod:`.kkt`): the QP restricted to a guessed active set
+  (bounds and inequality rows) is solved by one sparse LDU of its KKT matrix with
   IPOPT-style inertia correction (P = H + delta I, convex on the active constraints' null
-  space); the answer is taken only if the QP's KKT conditions hold (every bound,
-  multiplier signs), else OSQP solves the QP as above.
-* Globalisation (:mod:`.globalisation`): l1 merit line search (Byrd-Nocedal-Waltz penalty
-  update) with a second-order correction.  Infeasible linearisations (:mod:`.restoration`):
+  space, delta >= ``direct_delta_min``); the answer is taken only if the QP's KKT
+  conditions hold (every bound and inequality, multiplier signs), else OSQP solves the QP
+  as above.
+* Globalisation (:mod:`.globalisation`): the filter line search of Waechter & Biegler
+  (2005, 2006) on (||viol(g)||_1, f), with the violation kept below max(1, its value at
+  x0) and a second-order correction; the l1 merit line search (Byrd-Nocedal-Waltz penalty
+  update) where no step length passes the filter, or alone with ``line_search="merit"``.
+  Infeasible linearisations (:mod:`.restoration`):
   composite step (Gauss-Newton normal step, optimality QP with bounds relaxed by its
   residual), Levenberg-Marquardt restoration, local-infeasibility detection.  A step from a
   failed QP is never taken.
