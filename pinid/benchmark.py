@@ -48,9 +48,14 @@ NEAR_START_GAINS = Gains(P1=0.7875, P2=0.74375, Kp_hip=1350.0, Kd_hip=138.75, Kp
                          Kd_knee=132.0)
 
 # sqp-osqp on this NLP: Gauss-Newton steps (the objective is least squares) until they
-# stall, then the exact Hessian; accurate QPs, always polished; a wall-time cap.
+# stall, then the exact Hessian; accurate QPs, always polished; a wall-time cap; the l1 merit
+# line search and the unfloored inertia correction (delta = 0 tried first) it was developed
+# with: with the filter, the solve from IPOPT's optimum without its multipliers ended at the
+# 500-iteration limit on the 2-s and the 10-s near-start problem; with the merit and delta >=
+# 1e-9, the 10-s near-start solve ended in a higher minimum (0.3220 against IPOPT's 0.2931).
 SQP_OPTIONS = {"hessian": "gn-exact", "qp_eps_max": 1e-5, "qp_eps_min": 1e-8,
-               "polish_below": 1e9, "max_wall_time": 900.0}
+               "polish_below": 1e9, "max_wall_time": 900.0, "line_search": "merit",
+               "direct_delta_min": 0.0}
 
 FORMULATION = Formulation(torque_knot_interval=None, contact_margin_bw=None,
                           torque_rate_weight=0.1)
