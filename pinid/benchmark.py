@@ -78,13 +78,12 @@ def reference_model() -> GaitModel:
     return _CACHE["model"]
 
 
-def reference_trial(progress: bool = False) -> Trial:
-    """The 10-s synthetic trial (made once, then read from the cache folder)."""
-    if "trial" in _CACHE:
-        return _CACHE["trial"]
-    # The name carries what shapes the trial, so a cache made by an older generator is not reused.
-    path = cache_dir() / (f"synthetic_S1_{SPEED_MPS:.1f}mps_{DURATION_S:.0f}s_seed{SEED}"
-                          f"_knots{TRIAL_KNOT_INTERVAL}.json")
+def _synthetic_trial(key: str, filename: str, progress: bool, **options) -> Trial:
+    """The 10-s synthetic trial of the reference body made with ``options`` (made once, then
+    read from ``filename`` in the cache folder)."""
+    if key in _CACHE:
+        return _CACHE[key]
+    path = cache_dir() / filename
     if path.exists():
         trial = load_trial(path)
     else:
@@ -94,11 +93,18 @@ def reference_trial(progress: bool = False) -> Trial:
             print(f"making the {DURATION_S:.0f}-s synthetic trial (cached in {path}) ...",
                   flush=True)
         trial = make_synthetic_trial(reference_model(), PARTICIPANT, SPEED_MPS, DURATION_S,
-                                     seed=SEED, progress=progress,
-                                     torque_knot_interval=TRIAL_KNOT_INTERVAL).trial
+                                     seed=SEED, progress=progress, **options).trial
         save_trial(trial, path)
-    _CACHE["trial"] = trial
+    _CACHE[key] = trial
     return trial
+
+
+def reference_trial(progress: bool = False) -> Trial:
+    """The 10-s synthetic trial (made once, then read from the cache folder)."""
+    # The name carries what shapes the trial, so a cache made by an older generator is not reused.
+    return _synthetic_trial("trial", f"synthetic_S1_{SPEED_MPS:.1f}mps_{DURATION_S:.0f}s_seed"
+                            f"{SEED}_knots{TRIAL_KNOT_INTERVAL}.json", progress,
+                            torque_knot_interval=TRIAL_KNOT_INTERVAL)
 
 
 def solve_time_split(result) -> dict[str, float]:
@@ -140,45 +146,35 @@ def crop_trial(trial: Trial, seconds: float) -> Trial:
                                name=f"{trial.name}_{seconds:g}s")
 
 
+def _staged_problem(key: tuple, trial: Trial, seconds: float, start_gains: Gains, **posed):
+    """The identification problem of ``trial``'s first ``seconds`` from ``start_gains``, its
+    stages solved with IPOPT (``posed``: formulation and strategy); cached under ``key``."""
+    if key not in _CACHE:
+        if seconds < trial.duration_s - 1e-9:
+            trial = crop_trial(trial, seconds)
+        path = SwingPath.from_dict(trial.truth["swing_path"])
+        problem, _, _ = identification_problem(trial, reference_model(), path, seed=SEED,
+                                               initial_gains=start_gains, backend="ipopt",
+                                               **posed)
+        _CACHE[key] = problem
+    return _CACHE[key]
+
+
 def identification_benchmark(seconds: float = DURATION_S, progress: bool = False,
                              start_gains: Gains = START_GAINS):
     """The closed-loop identification problem (free gains) on the first ``seconds`` of the
     reference trial, its x0 the IPOPT stage-0 solution with the gains at ``start_gains``;
     cached per duration and start. Returns a ClosedLoopProblem (``.nlp`` has x0)."""
-    key = ("problem", float(seconds), tuple(start_gains.to_array()))
-    if key not in _CACHE:
-        trial = reference_trial(progress)
-        if seconds < trial.duration_s - 1e-9:
-            trial = crop_trial(trial, seconds)
-        path = SwingPath.from_dict(trial.truth["swing_path"])
-        problem, _, _ = identification_problem(trial, reference_model(), path, seed=SEED,
-                                               initial_gains=start_gains,
-                                               formulation=FORMULATION, strategy=STRATEGY,
-                                               backend="ipopt")
-        _CACHE[key] = problem
-    return _CACHE[key]
+    return _staged_problem(("problem", float(seconds), tuple(start_gains.to_array())),
+                           reference_trial(progress), seconds, start_gains,
+                           formulation=FORMULATION, strategy=STRATEGY)
 
 
 def default_trial(progress: bool = False) -> Trial:
     """The 10-s trial of the reference body as ``pinid synth`` makes it (its default torque
     knots; the trial ``bench/identify.py`` uses, from the same cache file)."""
-    if "default_trial" in _CACHE:
-        return _CACHE["default_trial"]
-    path = cache_dir() / (f"identify_S1_1.80m_75kg_{SPEED_MPS:.1f}mps_{DURATION_S:.0f}s"
-                          f"_seed{SEED}.json")
-    if path.exists():
-        trial = load_trial(path)
-    else:
-        from .synthetic import make_synthetic_trial
-
-        if progress:
-            print(f"making the {DURATION_S:.0f}-s synthetic trial (cached in {path}) ...",
-                  flush=True)
-        trial = make_synthetic_trial(reference_model(), PARTICIPANT, SPEED_MPS, DURATION_S,
-                                     seed=SEED, progress=progress).trial
-        save_trial(trial, path)
-    _CACHE["default_trial"] = trial
-    return trial
+    return _synthetic_trial("default_trial", f"identify_S1_1.80m_75kg_{SPEED_MPS:.1f}mps_"
+                            f"{DURATION_S:.0f}s_seed{SEED}.json", progress)
 
 
 def default_identification_benchmark(seconds: float = DURATION_S, progress: bool = False,
@@ -187,16 +183,8 @@ def default_identification_benchmark(seconds: float = DURATION_S, progress: bool
     strategy) on the first ``seconds`` of :func:`default_trial`, its x0 a user's start: the
     stages (open-loop fit, closed loop with the gains held at ``start_gains``) solved with
     IPOPT. Cached per duration and start. Returns a ClosedLoopProblem."""
-    key = ("default", float(seconds), tuple(start_gains.to_array()))
-    if key not in _CACHE:
-        trial = default_trial(progress)
-        if seconds < trial.duration_s - 1e-9:
-            trial = crop_trial(trial, seconds)
-        path = SwingPath.from_dict(trial.truth["swing_path"])
-        problem, _, _ = identification_problem(trial, reference_model(), path, seed=SEED,
-                                               initial_gains=start_gains, backend="ipopt")
-        _CACHE[key] = problem
-    return _CACHE[key]
+    return _staged_problem(("default", float(seconds), tuple(start_gains.to_array())),
+                           default_trial(progress), seconds, start_gains)
 
 
 def gains_of(problem, x) -> np.ndarray:

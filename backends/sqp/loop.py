@@ -103,8 +103,8 @@ class SqpLoop:
         self.kkt = None
         if opts.qp.direct_qp and model.m > 0 and (
                 opts.qp.direct_inequalities or model.eq_rows.size == model.m):
-            # (only for equality-constrained NLPs with bounds: with inequality rows the
-            # infeasible-linearisation machinery is tuned to OSQP's own answers)
+            # (with inequality rows only if direct_inequalities: their infeasible
+            # linearisations still go through OSQP's composite step)
             self.kkt = model.kkt()
             self.kkt.delta_last = 0.0  # each solve starts afresh (repeatable)
             self.kkt.delta_min = opts.qp.direct_delta_min
