@@ -195,22 +195,24 @@ class Filter:
                 return False
             return None
 
+        def trial(step):
+            """(point, f, g, theta) at x + step, clipped into the box."""
+            xt = np.clip(x + step, lbx, ubx)
+            ft, gt = model.fg(xt)
+            thetat = float(violation(gt, lbg, ubg).sum()) if np.isfinite(gt).all() else np.inf
+            return xt, ft, gt, thetat
+
         alpha = 1.0
         xt = x
         while alpha >= glob.alpha_min:
-            xt = np.clip(x + alpha * d, lbx, ubx)
-            ft, gt = model.fg(xt)
-            thetat = float(violation(gt, lbg, ubg).sum()) if np.isfinite(gt).all() else np.inf
+            xt, ft, gt, thetat = trial(alpha * d)
             kind = accept(alpha, ft, thetat)
             if kind is not None:
                 return LineSearch(True, alpha, xt), kind
             if alpha == 1.0 and second_order is not None and thetat >= theta:
                 qs, corr = second_order(gt)
                 if qs.ok:
-                    xs = np.clip(x + qs.d, lbx, ubx)
-                    fs, gs = model.fg(xs)
-                    thetas = (float(violation(gs, lbg, ubg).sum()) if np.isfinite(gs).all()
-                              else np.inf)
+                    xs, fs, _, thetas = trial(qs.d)
                     kind = accept(1.0, fs, thetas)
                     if kind is not None:
                         return LineSearch(True, 1.0, xs, (qs, corr)), kind

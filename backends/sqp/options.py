@@ -177,7 +177,7 @@ class QPOptions:
     polish_below: float = 1e-2  # OSQP polishing once the KKT error is below this
     qp_max_iter: int = 4000  # OSQP iterations per QP (one retry with 10x)
     osqp: Mapping[str, Any] = field(default_factory=dict)  # OSQP settings (names as OSQP's)
-    direct_qp: bool = True  # try the direct KKT solve first (equality-constrained NLPs)
+    direct_qp: bool = True  # try the direct KKT solve first
     direct_max_tries: int = 4  # active-set corrections before OSQP takes over
     direct_delta_min: float = 1e-9  # smallest nonzero inertia correction of the direct solve
     # (absolute); an unpivoted LDL' of a singular Hessian block needs it
