@@ -61,7 +61,8 @@ def test_osqp_patterns_fixed_and_solver_persistent(monkeypatch):
 
     monkeypatch.setattr(osqp.OSQP, "setup", setup)
     monkeypatch.setattr(osqp.OSQP, "update", update)
-    res = get_backend("sqp-osqp").solve(P.cartpole_swingup(60).nlp)
+    # (OSQP alone: with the direct solve the cart-pole needs no OSQP iteration)
+    res = get_backend("sqp-osqp", direct_qp=False).solve(P.cartpole_swingup(60).nlp)
     assert res.converged, res.message
     assert 1 <= len(setups) <= 2  # plain QP (+ elastic normal-step QP if needed)
     assert res.iterations > len(setups)
@@ -210,3 +211,49 @@ def test_direct_solve_takes_inequality_rows():
     np.testing.assert_allclose(direct.x, ref.x, atol=1e-6)
     np.testing.assert_allclose(plain.x, ref.x, atol=1e-5)
     assert direct.lam_g[1] > 0.1  # the inequality is active at the optimum
+
+
+def test_infeasible_linearisations_solved_directly():
+    """The cart-pole's first linearisations are infeasible (the bounds and the linearised
+    defects admit no step): the composite step's normal and relaxed QPs go through the
+    direct solve, no OSQP iteration, to IPOPT's optimum; without them OSQP solves the same."""
+    nlp = P.cartpole_swingup(400).nlp
+    ref = get_backend("ipopt").solve(nlp)
+    res = get_backend("sqp-osqp").solve(nlp)
+    osqp_only = get_backend("sqp-osqp", direct_relaxed_max_tries=0).solve(nlp)
+    assert res.converged and osqp_only.converged, (res.message, osqp_only.message)
+    kinds = [(kind, status) for e in res.stats["log"] for kind, status, _ in e["trace"]]
+    assert ("normal-direct", "solved") in kinds and ("relaxed-direct", "solved") in kinds
+    # (the active-set iteration of a normal step can cycle; that step then goes to OSQP)
+    assert res.stats["profile"]["qp_iters"] < 0.25 * osqp_only.stats["profile"]["qp_iters"]
+    for r in (res, osqp_only):
+        assert r.objective == pytest.approx(ref.objective, rel=1e-6)
+
+
+def test_least_squares_step_matches_lsq_linear():
+    """DirectKKT.least_squares_step: min 1/2 rho |d|^2 + 1/2 |J d - b|^2 on the bounds, as
+    scipy's bounded least squares finds it, with its slack b - J d."""
+    import scipy.sparse as sp
+    from scipy.optimize import lsq_linear
+
+    from backends.sqp.model import Model
+
+    rho = 1e-4
+    for N in (20, 100):
+        nlp = P.cartpole_swingup(N).nlp
+        model = Model(nlp, "exact", True, 400)
+        x = nlp.x0
+        _, _, g, jnz = model.all(x)
+        J = sp.csc_matrix((jnz, model.J_indices, model.J_indptr), shape=(model.m, model.n))
+        b, lo, hi = nlp.lbg - g, nlp.lbx - x, nlp.ubx - x
+        res, info = model.kkt().least_squares_step(jnz, b, lo, hi, rho,
+                                                   np.zeros(model.n, dtype=np.int8))
+        assert res is not None, info
+        free = lo < hi
+        A = np.vstack([J[:, free].toarray(), np.sqrt(rho) * np.eye(int(free.sum()))])
+        rhs = np.concatenate([b - J[:, ~free] @ lo[~free], np.zeros(int(free.sum()))])
+        ref = lsq_linear(A, rhs, bounds=(lo[free], hi[free]), tol=1e-13, method="bvls")
+        cost = 0.5 * float(res.slack @ res.slack) + 0.5 * rho * float(res.d[free] @ res.d[free])
+        assert cost == pytest.approx(ref.cost, rel=1e-8)
+        np.testing.assert_allclose(res.d[free], ref.x, atol=1e-6)
+        np.testing.assert_allclose(res.slack, b - J @ res.d, atol=1e-12)

@@ -227,6 +227,56 @@ class DirectKKT:
         return None, delta, "active set " + info
 
 
+    def least_squares_step(self, jnz, b, lo_x, up_x, rho, act_x, *, max_tries=20,
+                           refine=20, rtol=1e-9):
+        """The normal step of an equality-constrained NLP's infeasible linearisation:
+        min 1/2 rho ||d||^2 + 1/2 ||J d - b||^2, lo_x <= d <= up_x, by a primal-dual active
+        set on the bounds.  Its KKT matrix [rho I, J'; J, -I] is quasi-definite, so it
+        needs no inertia correction.  Returns (QPResult with slack = b - J d, or None;
+        info str)."""
+        n, m = self.n, self.m
+        J = sp.csc_matrix((jnz, self.model.J_indices, self.model.J_indptr), shape=(m, n))
+        bounds = _Bounds(b, b, lo_x, up_x)
+        act_x, act_g = bounds.initial_active_set(act_x, np.zeros(m, dtype=np.int8))
+        row_on = np.ones(m, dtype=bool)
+        zero_h = np.zeros(self.h_r.size)
+        delta = max(float(rho), self.delta_min)
+        bscale = max(1.0, float(np.abs(b).max(initial=0.0)))
+        t0 = time.perf_counter()
+        info = ""
+        for _try in range(max_tries):
+            elim = act_x != 0
+            t = np.where(elim, np.where(act_x < 0, lo_x, up_x), 0.0)
+            Kx = self._matrix(zero_h, False, jnz, delta, 1.0, elim, row_on)
+            lu, good = self._factor(Kx)
+            if lu is None or not good:
+                return None, "inertia (least squares)"
+            rx = np.where(elim, t, -delta * t)
+            rhs = np.concatenate([rx, b - J @ t])
+            K = sp.csc_matrix((Kx, self.indices, self.indptr), shape=(n + m, n + m))
+            z = lu.solve(rhs)
+            for _ in range(refine):
+                res = rhs - K @ z
+                if float(np.abs(res).max(initial=0.0)) <= 1e-3 * rtol * bscale:
+                    break
+                z = z + lu.solve(res)
+            if not np.isfinite(z).all():
+                return None, "nan (least squares)"
+            d, y_g = z[:n], z[n:]
+            grad = delta * d + J.T @ y_g
+            y_x = np.where(elim, -grad, 0.0)
+            jd = J @ d
+            tol = rtol * bscale * 10
+            changes = bounds.corrections(act_x, act_g, d, jd, y_x, y_g, tol, tol)
+            n_changes = int(sum(int(c.sum()) for c in changes))
+            info = f"least squares try {_try}: changes {n_changes}"
+            if n_changes == 0:
+                return QPResult(True, "direct", d, y_g, y_x, 0, time.perf_counter() - t0,
+                                slack=b - jd, act_x=act_x.copy()), info
+            _apply_corrections(act_x, act_g, changes)
+        return None, "active set " + info
+
+
 class _Bounds:
     """The QP's bounds on J d (lo_g, up_g) and on d (lo_x, up_x), with the active-set tests."""
 

@@ -89,7 +89,6 @@ class SqpLoop:
         self.bounded = np.flatnonzero(np.isfinite(nlp.lbx) | np.isfinite(nlp.ubx))
         self.point = Point(np.clip(x, nlp.lbx, nlp.ubx), lam_g, lam_x)
         self.qp = OsqpQP(model, self.bounded, opts.qp.osqp_settings, elastic=False)
-        self.composite = CompositeStep(opts, model, self.bounded)
         self.log: list[dict] = []
         self.prof = {"eval": 0.0, "hess": 0.0, "convexify": 0.0, "qp": 0.0, "qp_iters": 0,
                      "line_search": 0.0, "kkt": 0.0, "gn_iters": 0, "direct": 0.0,
@@ -109,6 +108,7 @@ class SqpLoop:
             self.kkt.delta_last = 0.0  # each solve starts afresh (repeatable)
             self.kkt.delta_min = opts.qp.direct_delta_min
             self.fact0 = self.kkt.n_fact
+        self.composite = CompositeStep(opts, model, self.bounded, self.kkt, self.prof)
         self.builder = SubproblemBuilder(opts, nlp, model, self.kkt, self.prof, self.qp.nrows)
         self.prof["build"] = time.perf_counter() - t0  # CasADi functions, patterns
         self.status: Status | None = None
@@ -179,7 +179,11 @@ class SqpLoop:
             out.qres = sub.direct
             self.prof["direct_steps"] += 1
             qplog.trace.append(("direct", sub.dinfo, 0))
-        elif not st.composite_mode:
+        elif not (st.composite_mode or (
+                sub.direct_note is not None and pr > self.opts.termination.constr_viol_tol
+                and self.composite.direct_normal_step(st))):
+            # (after a failed direct solve at an infeasible point, the composite step goes
+            # first when its normal step is a direct solve: cheaper than OSQP on the QP)
             out.qres, out.v, out.y = self._plain_qp(sub, qplog, "qp", st.ws_x, st.ws_y,
                                                     sub.upd)
         qres = out.qres

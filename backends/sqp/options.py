@@ -179,6 +179,8 @@ class QPOptions:
     osqp: Mapping[str, Any] = field(default_factory=dict)  # OSQP settings (names as OSQP's)
     direct_qp: bool = True  # try the direct KKT solve first
     direct_max_tries: int = 4  # active-set corrections before OSQP takes over
+    direct_relaxed_max_tries: int = 20  # the same for the composite step's relaxed QP
+    # (feasible by construction, its active set guessed from the normal step)
     direct_delta_min: float = 1e-9  # smallest nonzero inertia correction of the direct solve
     # (absolute); an unpivoted LDL' of a singular Hessian block needs it
     direct_inequalities: bool = True  # the direct solve also for NLPs with inequality rows

@@ -10,11 +10,13 @@ step cannot reduce the linearised violation.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..result import Status
+from .convexify import fixed_hessian_values
 from .options import SqpOptions
 from .qp import OsqpQP, QPResult
 from .subproblem import QPLog, Subproblem
@@ -41,8 +43,11 @@ class QPOutcome:
 class CompositeStep:
     """Composite step of an infeasible linearisation; keeps its elastic OSQP problem."""
 
-    def __init__(self, opts: SqpOptions, model, bounded: np.ndarray):
+    def __init__(self, opts: SqpOptions, model, bounded: np.ndarray, kkt=None,
+                 prof: dict | None = None):
         self.opts, self.model, self.bounded = opts, model, bounded
+        self.kkt = kkt  # DirectKKT for the relaxed QP (None: OSQP only)
+        self.prof = prof if prof is not None else {"direct": 0.0}
         self.elastic_qp: OsqpQP | None = None
 
     def solve(self, sub: Subproblem, qplog: QPLog, out: QPOutcome, qp: OsqpQP, state,
@@ -58,8 +63,10 @@ class CompositeStep:
         eps_n = float(np.clip(1e-3 * pr, self.opts.qp.qp_eps_min * 1e-3, sub.eps))
         upd_n = dict(sub.upd, eps_abs=eps_n, eps_rel=eps_n)
         bounds = (sub.lo_g, sub.up_g, sub.lo_x, sub.up_x)
-        qe, _, _ = qplog.run("normal", self.elastic_qp, Pr, sub.jnz, np.zeros(n), *bounds,
-                             1.0, None, None, upd_n)
+        qe = self._normal_direct(sub, qplog, state)
+        if qe is None:
+            qe, _, _ = qplog.run("normal", self.elastic_qp, Pr, sub.jnz, np.zeros(n),
+                                 *bounds, 1.0, None, None, upd_n)
         if not qe.ok:
             return (Status.FAILED, f"normal-step QP failed at SQP iteration {it}: OSQP status "
                     f"'{qe.status}' (step rejected; QP trace {qplog.trace})")
@@ -101,6 +108,8 @@ class CompositeStep:
             up_r = sub.up_g - np.where(sn < 0, sn - margin, 0.0)
             e = self.model.eq_rows
             lo_r[e] = up_r[e] = sub.lo_g[e] - sn[e]  # equalities stay equalities
+            if self._relaxed_direct(sub, qplog, out, state, qe, lo_r, up_r):
+                return
             qrel, _, _ = qplog.run("relaxed", qp, sub.Px, sub.jnz, sub.q_for(lo_r), lo_r,
                                    up_r, sub.lo_x, sub.up_x, state.nu, qe.d, state.ws_y,
                                    sub.upd)
@@ -115,3 +124,50 @@ class CompositeStep:
                                   sub.upd)
             if qel.ok:
                 out.qres, out.relaxed, out.rhs_used = qel, True, sub.lo_g
+
+    def direct_normal_step(self, state) -> bool:
+        """Whether the normal step is solved directly (all rows equalities, no trust
+        region, the direct solve available)."""
+        return (self.kkt is not None and state.trust_radius is None
+                and self.model.eq_rows.size == self.model.m)
+
+    def _normal_direct(self, sub: Subproblem, qplog: QPLog, state) -> QPResult | None:
+        """The normal step by the direct solve (NLPs whose rows are all equalities, no trust
+        region): a bound-constrained least-squares problem; None if it is not solved."""
+        model = self.model
+        if not self.direct_normal_step(state):
+            return None
+        td = time.perf_counter()
+        qe, info = self.kkt.least_squares_step(
+            sub.jnz, sub.lo_g, sub.lo_x, sub.up_x, self.opts.infeasibility.normal_prox,
+            np.zeros(model.n, dtype=np.int8),
+            max_tries=self.opts.qp.direct_relaxed_max_tries)
+        self.prof["direct"] += time.perf_counter() - td
+        qplog.trace.append(("normal-direct", "solved" if qe is not None else info, 0))
+        return qe
+
+    def _relaxed_direct(self, sub: Subproblem, qplog: QPLog, out: QPOutcome, state, qe,
+                        lo_r, up_r) -> bool:
+        """The relaxed QP (feasible: the normal step satisfies it) by the direct KKT solve,
+        its active set guessed from the bounds the normal step touches; on success the
+        subproblem's P becomes the direct solve's H + delta I.  True if it was solved."""
+        if self.kkt is None or state.trust_radius is not None:
+            return False
+        td = time.perf_counter()
+        dn, tol = qe.d, 1e-9 * np.maximum(1.0, np.abs(qe.d))
+        act_x = np.where(dn <= sub.lo_x + tol, -1, np.where(dn >= sub.up_x - tol, 1, 0))
+        jd = sub.J @ dn
+        tol_g = 1e-9 * np.maximum(1.0, np.abs(jd))
+        act_g = np.where(jd <= lo_r + tol_g, -1, np.where(jd >= up_r - tol_g, 1, 0))
+        res, delta, info = self.kkt.solve(
+            sub.hnz, state.gn_phase, sub.gf, sub.jnz, lo_r, up_r, sub.lo_x, sub.up_x,
+            act_x, act_g, max_tries=self.opts.qp.direct_relaxed_max_tries, mult_max=1e4)
+        self.prof["direct"] += time.perf_counter() - td
+        qplog.trace.append(("relaxed-direct", info if res is None else "solved", 0))
+        if res is None:
+            return False
+        sub.Px = fixed_hessian_values(self.model, sub.hnz, state.gn_phase, delta)
+        sub.mu_used, sub.q, sub.direct, sub.delta_d = 0.0, sub.gf, res, delta
+        state.delta_used = delta
+        out.qres, out.relaxed, out.rhs_used = res, True, lo_r
+        return True
