@@ -28,8 +28,12 @@ QP at iterate x with multipliers lam (CasADi sign convention, L = f + lam_g'g + 
   update) where no step length passes the filter, or alone with ``line_search="merit"``.
   Infeasible linearisations (:mod:`.restoration`):
   composite step (Gauss-Newton normal step, optimality QP with bounds relaxed by its
-  residual), Levenberg-Marquardt restoration, local-infeasibility detection.  A step from a
-  failed QP is never taken.
+  residual; Byrd-Omojokun, as in Nocedal & Wright 2006, sec. 18.5), Levenberg-Marquardt
+  restoration, local-infeasibility detection.  The relaxed QP is feasible by construction
+  and goes to the direct solve first (active set guessed from the normal step); on NLPs
+  whose rows are all equalities so does the normal step (a bound-constrained least-squares
+  problem, its KKT matrix quasi-definite), and after a failed direct solve at an infeasible
+  point the composite step comes before OSQP.  A step from a failed QP is never taken.
 * Termination (:mod:`.termination`): IPOPT-like scaled KKT error <= tol with
   constr_viol_tol, dual_inf_tol, compl_inf_tol; acceptable level (acceptable_tol for
   acceptable_iter iterations) is reported as converged with a message saying so.

@@ -1,5 +1,5 @@
-"""Direct KKT solve of the QP restricted to a guessed active set (an acceleration of the
-OSQP path for equality-constrained NLPs with bounds)."""
+"""Direct KKT solves: the QP restricted to a guessed active set (an acceleration of the
+OSQP path), and the least-squares normal step of an equality-constrained NLP."""
 
 from __future__ import annotations
 

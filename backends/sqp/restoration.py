@@ -5,7 +5,9 @@ Normal step = least-squares linearised violation (Gauss-Newton, tiny prox):
 then the optimality QP with the bounds relaxed by the residual s (feasible by
 construction) or an l2-elastic optimality QP; if neither is possible, a Levenberg-Marquardt
 restoration step on 1/2 ||viol(g)||^2.  Local infeasibility is declared when the normal
-step cannot reduce the linearised violation.
+step cannot reduce the linearised violation.  With the direct KKT solve available, the
+relaxed QP (and, for all-equality NLPs, the normal step) is tried there first; OSQP solves
+what it does not.
 """
 
 from __future__ import annotations
