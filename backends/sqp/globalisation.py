@@ -26,6 +26,7 @@ def merit_penalty(glob: GlobalisationOptions, model: Model, nu: float, f: float,
     lbg, ubg = g_bounds
     n = model.n
     lin1 = float(violation(sub.g + jd, lbg, ubg).sum())
+    sub.ensure_p()
     P = sp.csc_matrix((sub.Px, model.layout.P_indices, model.layout.P_indptr), shape=(n, n))
     dPd = float(d @ (P @ d) + d @ (sp.triu(P, 1) @ d))
     if sub.mu_used:  # curvature of H itself, without the (solution-neutral) augmentation

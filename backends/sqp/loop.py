@@ -210,6 +210,7 @@ class SqpLoop:
         return out
 
     def _plain_qp(self, sub: Subproblem, qplog: QPLog, tag: str, ws_x, ws_y, upd):
+        sub.ensure_p()
         return qplog.run(tag, self.qp, sub.Px, sub.jnz, sub.q, sub.lo_g, sub.up_g, sub.lo_x,
                          sub.up_x, self.state.nu, ws_x, ws_y, upd)
 
@@ -326,6 +327,7 @@ class SqpLoop:
             if qs is None:
                 qs = QPResult(False, "direct failed", *step, 0, 0.0)
         else:
+            sub.ensure_p()
             qs, _, _ = self.qp.solve(sub.Px, sub.jnz, sub.q_for(lo_c), lo_c, up_c, sub.lo_x,
                                      sub.up_x, self.state.nu, out.v, out.y, sub.upd)
         qplog.record("soc", qs)

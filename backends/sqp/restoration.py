@@ -112,6 +112,7 @@ class CompositeStep:
             lo_r[e] = up_r[e] = sub.lo_g[e] - sn[e]  # equalities stay equalities
             if self._relaxed_direct(sub, qplog, out, state, qe, lo_r, up_r):
                 return
+            sub.ensure_p()
             qrel, _, _ = qplog.run("relaxed", qp, sub.Px, sub.jnz, sub.q_for(lo_r), lo_r,
                                    up_r, sub.lo_x, sub.up_x, state.nu, qe.d, state.ws_y,
                                    sub.upd)
@@ -121,6 +122,7 @@ class CompositeStep:
             # l2-elastic optimality QP (always feasible):
             # min model + w/2 ||s||^2,  J d + s in [lbg-g, ubg-g]
             w_el = io.elastic_weight * max(1.0, state.nu)
+            sub.ensure_p()
             qel, _, _ = qplog.run("elastic", self.elastic_qp, sub.Px, sub.jnz, sub.q,
                                   sub.lo_g, sub.up_g, sub.lo_x, sub.up_x, w_el, qe.d, None,
                                   sub.upd)
@@ -170,6 +172,7 @@ class CompositeStep:
             return False
         sub.Px = fixed_hessian_values(self.model, sub.hnz, state.gn_phase, delta)
         sub.mu_used, sub.q, sub.direct, sub.delta_d = 0.0, sub.gf, res, delta
+        sub.n_mod, sub.pending = int(delta > 0), None
         state.delta_used = delta
         out.qres, out.relaxed, out.rhs_used = res, True, lo_r
         return True

@@ -4,6 +4,7 @@ the QP's bounds and gradient; and the record of the QP solves of one iteration."
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -51,6 +52,15 @@ class Subproblem:
     viol_g: np.ndarray | None = None
     box_lo: np.ndarray | None = None  # trust-region faces (None: no trust region)
     box_up: np.ndarray | None = None
+    pending: Callable | None = None  # computes (Px, mu_used, n_mod) when first needed
+
+    def ensure_p(self) -> None:
+        """Compute the convexified P (and the Finsler-shifted q) if it was deferred: only
+        OSQP's QPs and the merit function need it, not the direct solves."""
+        if self.pending is not None:
+            make, self.pending = self.pending, None
+            self.Px, self.mu_used, self.n_mod = make()
+            self.q = self.q_for(self.rhs_used)
 
     def __post_init__(self):
         # fixed variables: x is clipped onto them, so their rhs is 0 and q is unchanged
@@ -119,14 +129,22 @@ class SubproblemBuilder:
         bounds = (nlp.lbg - point.g, nlp.ubg - point.g, nlp.lbx - x, nlp.ubx - x)
         direct, delta_d, dinfo, note = self._direct(point, state, hnz, bounds)
         state.direct_wait -= 1
-        tc = time.perf_counter()
-        Px, mu_used, n_mod = self._hessian_values(point, state, hnz, direct, delta_d, dset)
-        prof["convexify"] += time.perf_counter() - tc
+
+        def hessian_values():
+            tc = time.perf_counter()
+            out = self._hessian_values(point, state, hnz, direct, delta_d, dset)
+            prof["convexify"] += time.perf_counter() - tc
+            return out
+
+        Px, mu_used, n_mod, pending = None, 0.0, 0, hessian_values
+        if direct is not None:
+            Px, mu_used, n_mod = hessian_values()
+            pending = None
         J = sp.csc_matrix((point.jnz, model.J_indices, model.J_indptr),
                           shape=(model.m, model.n))
         sub = Subproblem(model, hnz, state.gn_phase, point.gf, point.g, point.jnz, J, Px,
                          mu_used, n_mod, dset, *bounds, direct, delta_d, dinfo, note,
-                         rhs_used=nlp.lbg - point.g)
+                         rhs_used=nlp.lbg - point.g, pending=pending)
         self._qp_settings(sub, state, x, err)
         return sub
 
