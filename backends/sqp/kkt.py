@@ -6,8 +6,8 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import qdldl
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from .qp import QPResult
 from .sparsity import csc_entries, union_pattern
@@ -16,8 +16,8 @@ __all__ = ["DirectKKT"]
 
 
 class DirectKKT:
-    """Equality-constrained QP on a guessed active set, solved exactly by one sparse LDU of
-    the KKT matrix (SuperLU, symmetric order, no pivoting, iterative refinement); an
+    """Equality-constrained QP on a guessed active set, solved exactly by one sparse LDL' of
+    the KKT matrix (QDLDL, fixed order, no pivoting, iterative refinement); an
     acceleration of the OSQP path, used only when its answer passes the QP's own KKT test
     (stationarity, feasibility of every bound and inequality, multiplier signs) and the
     inertia (signs of the pivots) shows the reduced Hessian positive definite.
@@ -65,28 +65,38 @@ class DirectKKT:
             self.pos_g = pos(self.g_r, self.g_c)
             self.pos_gt = pos(self.g_c[goff], self.g_r[goff])
             self.g_off = goff
+        # the upper triangle (QDLDL's input), in the same CSC order as the full pattern
+        cols = np.repeat(np.arange(N), np.diff(self.indptr))
+        self.upper = self.indices <= cols
+        self.up_indices = self.indices[self.upper]
+        self.up_indptr = np.concatenate([[0], np.cumsum(np.bincount(
+            cols[self.upper], minlength=N))]).astype(self.indptr.dtype)
+        self.ldl = None  # qdldl.Solver: AMD order and symbolic factorisation once
         self.delta_last = 0.0
         self.delta_min = 1e-20  # smallest delta tried (the SQP sets its option)
         self.n_fact = 0
         self._key = None
 
     def _factor(self, Kx):
-        """LDU of the symmetric K without pivoting (symmetric minimum-degree order); the
-        signs of U's diagonal give the inertia (Sylvester).  Returns (lu, inertia ok)."""
+        """LDL' of the symmetric K without pivoting (QDLDL, approximate-minimum-degree order
+        fixed at the first factorisation, numeric refactorisations after it); the signs of
+        D give the inertia (Sylvester).  Returns (solver with .solve, inertia ok)."""
         N = self.n + self.m
-        K = sp.csc_matrix((Kx, self.indices, self.indptr), shape=(N, N))
+        self._key = None  # the factorisation any cached key refers to is overwritten
+        Ku = sp.csc_matrix((Kx[self.upper], self.up_indices, self.up_indptr), shape=(N, N))
         self.n_fact += 1
         try:
-            lu = spla.splu(K, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                           options={"SymmetricMode": True})
-        except RuntimeError:  # exactly singular
+            if self.ldl is None:
+                self.ldl = qdldl.Solver(Ku, upper=True)
+            else:
+                self.ldl.update(Ku, upper=True)
+        except RuntimeError:  # a zero pivot in the first factorisation
+            self.ldl = None
             return None, False
-        if not np.array_equal(lu.perm_r, lu.perm_c):
-            return lu, False  # not a symmetric elimination: inertia unknown
-        du = lu.U.diagonal()
-        good = bool(np.isfinite(du).all() and np.count_nonzero(du < 0) == self.m
-                    and np.count_nonzero(du == 0) == 0)
-        return lu, good
+        d = self.ldl.factors()[1]  # (a zero pivot in an update leaves zeros in d)
+        good = bool(np.isfinite(d).all() and np.count_nonzero(d < 0) == self.m
+                    and np.count_nonzero(d == 0) == 0)
+        return self.ldl, good
 
     def _hessian(self, hnz, gn: bool):
         """(rows, cols, values, full-pattern positions, mirrored positions/mask)."""
@@ -122,9 +132,9 @@ class DirectKKT:
         if delta == 0.0 and self.delta_last > 0.0:
             # IPOPT tries delta = 0 first; here the last correction was needed
             delta = self.delta_last / 3.0
-        # never below delta_min: at delta = 0 a zero-curvature variable gives a zero pivot,
-        # and SuperLU then pivots off the diagonal (measured: 6.5 s and 75x the fill of
-        # the next factorisation on the 1,000-node cart-pole)
+        # never below delta_min: at delta = 0 a zero-curvature variable gives a zero pivot
+        # and the factorisation fails (with SuperLU, which pivoted off the diagonal there:
+        # 6.5 s and 75x the fill on the 1,000-node cart-pole)
         delta = max(delta, self.delta_min)
         fresh = self.delta_last == 0.0
         for k in range(max_delta_trials):
@@ -146,7 +156,7 @@ class DirectKKT:
         return None, None, delta
 
     def _refined_solve(self, Kx, lu, rhs, eps, row_on, refine, tol):
-        """K z = rhs with the eps-free K by iterative refinement on the LDU of K."""
+        """K z = rhs with the eps-free K by iterative refinement on the LDL' of K."""
         n, m = self.n, self.m
         K0 = sp.csc_matrix((Kx, self.indices, self.indptr), shape=(n + m, n + m))
         K0 = K0 + sp.diags(np.concatenate([np.zeros(n), np.where(row_on, eps, 0.0)]))
