@@ -257,3 +257,15 @@ def test_least_squares_step_matches_lsq_linear():
         assert cost == pytest.approx(ref.cost, rel=1e-8)
         np.testing.assert_allclose(res.d[free], ref.x, atol=1e-6)
         np.testing.assert_allclose(res.slack, b - J @ res.d, atol=1e-12)
+
+
+def test_converged_only_at_tol_unless_the_acceptable_level_is_asked_for():
+    """By default "converged" means the scaled KKT error reached tol: with an unreachable
+    tol the solve ends at its iteration limit; with acceptable_iter > 0 it stops at the
+    acceptable level and says so."""
+    nlp = P.hs071().nlp
+    strict = get_backend("sqp-osqp", tol=0.0, max_iter=40).solve(nlp)
+    assert strict.status is Status.ITERATION_LIMIT, strict.message
+    loose = get_backend("sqp-osqp", tol=0.0, max_iter=40, acceptable_iter=3).solve(nlp)
+    assert loose.status is Status.CONVERGED and "acceptable level only" in loose.message
+    assert loose.iterations < strict.iterations

@@ -35,8 +35,11 @@ QP at iterate x with multipliers lam (CasADi sign convention, L = f + lam_g'g + 
   problem, its KKT matrix quasi-definite), and after a failed direct solve at an infeasible
   point the composite step comes before OSQP.  A step from a failed QP is never taken.
 * Termination (:mod:`.termination`): IPOPT-like scaled KKT error <= tol with
-  constr_viol_tol, dual_inf_tol, compl_inf_tol; acceptable level (acceptable_tol for
-  acceptable_iter iterations) is reported as converged with a message saying so.
+  constr_viol_tol, dual_inf_tol, compl_inf_tol is the only "converged" by default; an
+  acceptable-level stop (acceptable_tol for acceptable_iter iterations, as in IPOPT) only
+  when asked for (``acceptable_iter > 0``), reported as converged with a message saying so.
+  Iteration and wall-time limits end as ``iteration_limit``, local infeasibility as
+  ``infeasible``, a line search that finds no step as ``failed``.
 
 Modules: :mod:`.options` (grouped options), :mod:`.model` (CasADi functions),
 :mod:`.sparsity` (fixed patterns), :mod:`.subproblem` (the QP of an iterate),

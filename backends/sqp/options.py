@@ -48,7 +48,8 @@ class TerminationOptions:
     compl_inf_tol: float = 1e-4  # max unscaled complementarity |lam * slack|
     max_iter: int = 500  # SQP iterations (each accepted, rejected or restoration step)
     acceptable_tol: float = 1e-6  # scaled KKT error of the "acceptable" level
-    acceptable_iter: int = 15  # acceptable iterations in a row that stop (0: never)
+    acceptable_iter: int = 0  # acceptable iterations in a row that stop as "converged"
+    # (0: never; a solve then converges only at tol, as its status says)
     acceptable_constr_viol_tol: float = 1e-2  # violation bound of the acceptable level
     acceptable_dual_inf_tol: float = 1e10  # stationarity bound of the acceptable level
     max_wall_time: float = float("inf")  # seconds; checked at the start of each iteration

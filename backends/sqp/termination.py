@@ -96,11 +96,13 @@ class Termination:
     def line_search_failed(self, err: float, acceptable: bool, it: int, dphi: float):
         """(status, message) when no step length decreases the merit function."""
         o = self.opts
-        if acceptable:
+        if acceptable and o.acceptable_iter > 0:  # the caller accepts that level
             return (Status.CONVERGED,
                     f"converged to the acceptable level only: no further merit "
                     f"decrease possible at scaled KKT error {err:.2e} <= "
                     f"acceptable_tol {o.acceptable_tol:g} (tol {o.tol:g} not reached)")
+        level = (f", the acceptable level {o.acceptable_tol:g} reached, tol {o.tol:g} not"
+                 if acceptable else "")
         return (Status.FAILED,
-                f"line search failed at SQP iteration {it} (KKT error {err:.2e}, "
+                f"line search failed at SQP iteration {it} (KKT error {err:.2e}{level}; "
                 f"directional derivative {dphi:.2e})")
