@@ -322,7 +322,7 @@ class SqpLoop:
             qs, _, _ = self.kkt.solve(
                 sub.hnz, self.state.gn_phase, sub.gf, sub.jnz, lo_c, up_c, sub.lo_x, sub.up_x,
                 sub.direct.act_x, sub.direct.act_g,
-                max_tries=self.opts.qp.direct_max_tries, delta0=sub.delta_d)
+                max_tries=self.opts.qp.direct_soc_max_tries, delta0=sub.delta_d)
             self.prof["direct"] += time.perf_counter() - td
             if qs is None:
                 qs = QPResult(False, "direct failed", *step, 0, 0.0)

@@ -179,7 +179,9 @@ class QPOptions:
     qp_max_iter: int = 4000  # OSQP iterations per QP (one retry with 10x)
     osqp: Mapping[str, Any] = field(default_factory=dict)  # OSQP settings (names as OSQP's)
     direct_qp: bool = True  # try the direct KKT solve first
-    direct_max_tries: int = 4  # active-set corrections before OSQP takes over
+    direct_max_tries: int = 10  # active-set corrections before OSQP takes over
+    direct_soc_max_tries: int = 4  # the same for a second-order correction (which starts
+    # from the step's active set)
     direct_relaxed_max_tries: int = 20  # the same for the composite step's relaxed QP
     # (feasible by construction, its active set guessed from the normal step)
     direct_delta_min: float = 1e-9  # smallest nonzero inertia correction of the direct solve
