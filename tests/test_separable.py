@@ -119,3 +119,36 @@ def test_a_failed_compile_warns_and_evaluates_interpreted(tmp_path, monkeypatch)
     with pytest.warns(RuntimeWarning, match="compiling g failed"):
         assert compiled(function) is function
     assert not list(tmp_path.rglob("*.so"))
+
+
+def test_sqp_with_node_derivatives_reaches_the_flat_models_optimum():
+    """sqp-osqp's model of an NLP with separable rows takes the node derivatives (its
+    values equal the flat model's) and its solve reaches the flat model's optimum."""
+    from backends import get_backend
+    from backends.sqp.model import Model
+
+    nlp = _pendulum_nlp()
+    node_model = Model(nlp, "exact", True, 400, separable=True)
+    flat_model = Model(nlp, "exact", True, 400)
+    assert node_model.separable and not flat_model.separable
+    rng = np.random.default_rng(4)
+    x, lam_g = rng.uniform(-1, 1, nlp.n), rng.standard_normal(nlp.m)
+
+    def matrix(values, indices, indptr, shape):
+        return sparse.csc_matrix((values, indices, indptr), shape=shape).toarray()
+
+    models = (node_model, flat_model)
+    a, b = (m.all(x) for m in models)
+    np.testing.assert_allclose(a[0], b[0], rtol=1e-12)
+    np.testing.assert_allclose(a[1], b[1], atol=1e-10)
+    np.testing.assert_allclose(a[2], b[2], atol=1e-12)
+    ja, jb = (matrix(v[3], m.J_indices, m.J_indptr, (nlp.m, nlp.n))
+              for v, m in zip((a, b), models, strict=True))
+    np.testing.assert_allclose(ja, jb, atol=1e-10)
+    ha, hb = (matrix(m.hess(x, lam_g), m.H_indices, m.H_indptr, (nlp.n, nlp.n))
+              for m in models)
+    np.testing.assert_allclose(ha, hb, atol=1e-9)
+    node = get_backend("sqp-osqp").solve(nlp)
+    flat = get_backend("sqp-osqp", separable=False).solve(nlp)
+    assert node.converged and flat.converged, (node.message, flat.message)
+    assert abs(node.objective - flat.objective) < 1e-8 * max(1.0, abs(flat.objective))

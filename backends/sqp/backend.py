@@ -49,7 +49,7 @@ class SqpOsqpBackend(Backend):
         ho = self.options.hessian
         t0 = time.perf_counter()
         try:
-            model = self.model_cache.get(nlp, mode, ho.expand, ho.eig_block_max)
+            model = self.model_cache.get(nlp, mode, ho.expand, ho.eig_block_max, ho.separable)
         except Exception as exc:  # noqa: BLE001
             return failed_result(self.name, x0, lam_g0, lam_x0, t0, "building CasADi "
                                  f"functions failed: {type(exc).__name__}: {exc}")

@@ -9,6 +9,7 @@ import numpy as np
 
 from .._functions import BufferedFunction
 from ..nlp import NLP
+from ..separable import derivative_functions
 from .kkt import DirectKKT
 from .sparsity import HessianLayout
 
@@ -56,39 +57,22 @@ class Model:
     builds the Gauss-Newton Hessian beside the exact one (hessian="gn-exact")."""
 
     def __init__(self, nlp: NLP, hessian: str, expand: bool, eig_block_max: int,
-                 with_gn: bool = False):
-        kind, x, p, f, g, res = _symbols(nlp, expand)
-        self.n, self.m = n, m = nlp.n, nlp.m
+                 with_gn: bool = False, separable: bool = False):
+        self.n, self.m = nlp.n, nlp.m
+        n = self.n
         self.p_value = nlp.p_or_empty()
-        lam = kind.sym("lam_g", m)
-        grad = ca.gradient(f, x)
-        jac = ca.jacobian(g, x) if m else kind(0, n)
-
-        def mk(name, ins, outs):
-            return BufferedFunction(
-                _expanded(ca.Function(f"{nlp.name}_{name}", ins, outs), expand, kind))
-
-        self.fun_fg = mk("fg", [x, p], [f, g])
-        self.fun_all = mk("fgj", [x, p], [f, grad, g, jac])
-        self.fun_gn = None
-        if with_gn:
-            jr = ca.jacobian(res, x)
-            self.fun_gn = mk("hess_gn", [x, p], [ca.triu(2 * ca.mtimes(jr.T, jr))])
-        if hessian == "gauss-newton":
-            jr = ca.jacobian(res, x)
-            hess = ca.triu(2 * ca.mtimes(jr.T, jr))
-            self.fun_hess = mk("hess_gn", [x, p, lam], [hess])
-        else:
-            hfull = ca.hessian(f + ca.dot(lam, g), x)[0]
-            self.fun_hess = mk("hess_l", [x, p, lam], [ca.triu(hfull)])
-        self.hessian = hessian
         self.eq_rows = np.flatnonzero(nlp.lbg == nlp.ubg)
         self.fixed = np.flatnonzero(nlp.lbx == nlp.ubx)
+        self.hessian = hessian
         self.fun_jtj = None
         self.fun_pfull = None
-        if hessian == "exact":
-            self._finsler_functions(nlp.name, kind, x, p, lam, jac, hfull, mk, expand)
-
+        self.fun_gn = None
+        self.separable = bool(separable and nlp.separable is not None and hessian == "exact"
+                              and not with_gn)
+        if self.separable:
+            self._node_functions(nlp)
+        else:
+            self._flat_functions(nlp, hessian, expand, with_gn)
         js = self.fun_all.sparsity_out(3)
         self.J_indptr = np.asarray(js.colind(), dtype=np.int64)
         self.J_indices = np.asarray(js.row(), dtype=np.int64)
@@ -101,6 +85,54 @@ class Model:
             gn_sparsity=self.fun_gn.sparsity_out(0) if self.fun_gn is not None else None)
         self.nnz_p = self.layout.nnz_p
         self._kkt_solver = None
+
+    def _node_functions(self, nlp: NLP) -> None:
+        """f, g and their derivatives from the NLP's node-separable rows (node Jacobians
+        and Hessians, compiled to C for large NLPs: :func:`backends.separable.
+        derivative_functions`), not from the flattened graph."""
+        n, m = self.n, self.m
+        derivatives = derivative_functions(nlp, hessian=True)
+        x, p = ca.MX.sym("x", n), ca.MX.sym("p", self.p_value.size)
+        lam = ca.MX.sym("lam_g", m)
+        f, grad = derivatives["grad_f"](x, p)
+        g, jac = derivatives["jac_g"](x, p)
+        upper = derivatives["hess_lag"](x, p, 1.0, lam)
+
+        def mk(name, ins, outs):
+            return BufferedFunction(ca.Function(f"{nlp.name}_{name}", ins, outs))
+
+        self.fun_fg = mk("fg", [x, p], [f, g])
+        self.fun_all = mk("fgj", [x, p], [f, grad, g, jac])
+        self.fun_hess = mk("hess_l", [x, p, lam], [upper])
+        hfull = upper + upper.T - ca.diag(ca.diag(upper))
+        self._finsler_functions(nlp.name, ca.MX, x, p, lam, jac, hfull, mk, False)
+
+    def _flat_functions(self, nlp: NLP, hessian: str, expand: bool, with_gn: bool) -> None:
+        """f, g and their derivatives from the NLP's whole graph (expanded to SX)."""
+        kind, x, p, f, g, res = _symbols(nlp, expand)
+        n, m = self.n, self.m
+        lam = kind.sym("lam_g", m)
+        grad = ca.gradient(f, x)
+        jac = ca.jacobian(g, x) if m else kind(0, n)
+
+        def mk(name, ins, outs):
+            return BufferedFunction(
+                _expanded(ca.Function(f"{nlp.name}_{name}", ins, outs), expand, kind))
+
+        self.fun_fg = mk("fg", [x, p], [f, g])
+        self.fun_all = mk("fgj", [x, p], [f, grad, g, jac])
+        if with_gn:
+            jr = ca.jacobian(res, x)
+            self.fun_gn = mk("hess_gn", [x, p], [ca.triu(2 * ca.mtimes(jr.T, jr))])
+        if hessian == "gauss-newton":
+            jr = ca.jacobian(res, x)
+            hess = ca.triu(2 * ca.mtimes(jr.T, jr))
+            self.fun_hess = mk("hess_gn", [x, p, lam], [hess])
+        else:
+            hfull = ca.hessian(f + ca.dot(lam, g), x)[0]
+            self.fun_hess = mk("hess_l", [x, p, lam], [ca.triu(hfull)])
+        if hessian == "exact":
+            self._finsler_functions(nlp.name, kind, x, p, lam, jac, hfull, mk, expand)
 
     def _finsler_functions(self, name, kind, x, p, lam, jac, hfull, mk, expand):
         """J_E'J_E and the full P = H + mu (J_E'J_E) + diag(w) + delta I with its sparse
@@ -151,18 +183,19 @@ class ModelCache:
     def __init__(self):
         self._per_nlp: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
-    def get(self, nlp: NLP, hessian: str, expand: bool, eig_block_max: int) -> Model:
+    def get(self, nlp: NLP, hessian: str, expand: bool, eig_block_max: int,
+            separable: bool = False) -> Model:
         per = self._per_nlp.setdefault(nlp, {})
-        key = (hessian, expand, eig_block_max)
+        key = (hessian, expand, eig_block_max, separable)
         if key not in per:
             if hessian == "gn-exact":
                 per[key] = Model(nlp, "exact", expand, eig_block_max, with_gn=True)
             else:
-                per[key] = Model(nlp, hessian, expand, eig_block_max)
+                per[key] = Model(nlp, hessian, expand, eig_block_max, separable=separable)
         return per[key]
 
     def models(self, nlp: NLP) -> dict:
-        """The models built for ``nlp``, by (hessian, expand, eig_block_max)."""
+        """The models built for ``nlp``, by (hessian, expand, eig_block_max, separable)."""
         return dict(self._per_nlp.get(nlp, {}))
 
     def __len__(self) -> int:

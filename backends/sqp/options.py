@@ -94,6 +94,8 @@ class HessianOptions:
     gn_switch_iters: int = 3  # "gn-exact": short steps in a row that end Gauss-Newton
     gn_switch_kkt: float = 0.0  # "gn-exact": KKT error below which Gauss-Newton ends
     expand: bool = True  # expand MX graphs to SX before differentiating (faster)
+    separable: bool = True  # exact Hessian of an NLP with node-separable rows: derivatives
+    # node by node (backends.separable, compiled to C for large NLPs), not of the flat graph
 
     def __post_init__(self):
         _coerce(self)
