@@ -171,7 +171,11 @@ class QPOptions:
 
     The QP accuracy is ``qp_eps_factor`` x KKT error clipped to [``qp_eps_min``,
     ``qp_eps_max``] (OSQP's eps_abs = eps_rel).  ``osqp``: OSQP settings over the
-    defaults of :attr:`osqp_settings` (kept as a read-only mapping).
+    defaults of :attr:`osqp_settings` (kept as a read-only mapping).  The direct solve
+    (``direct_qp``, :class:`backends.sqp.kkt.DirectKKT`) factorises the KKT matrix with
+    QDLDL (an unpivoted LDL', its order and symbolic factorisation computed once) and
+    corrects the guessed active set up to ``direct_max_tries`` times; the composite step's
+    relaxed QP and, for all-equality NLPs, its normal step go there too.
     """
 
     qp_eps_max: float = 1e-3  # loosest OSQP eps_abs/eps_rel (far from the solution)
