@@ -108,7 +108,8 @@ def run(problems, backends, repeat=1, sizes=None, options=None):
                 if bname == "ipopt":
                     ref_time = best.wall_time_s
                 prof = best.stats.get("profile", {}) if best.stats else {}
-                st = best.status.value + ("*" if "acceptable" in best.message.lower() else "")
+                st = best.status.value + ("*" if best.converged
+                                          and "acceptable" in best.message.lower() else "")
                 rows.append(dict(problem=pname, size=size, n=nlp.n, m=nlp.m, backend=bname,
                                  status=st, iters=best.iterations,
                                  time=best.wall_time_s, cold=cold, objective=best.objective,
