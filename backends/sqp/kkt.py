@@ -155,6 +155,11 @@ class DirectKKT:
                 break
         return None, None, delta
 
+    def _jacobian(self, jnz) -> sp.csc_matrix:
+        """J (m x n) from its values in the model's pattern."""
+        return sp.csc_matrix((jnz, self.model.J_indices, self.model.J_indptr),
+                             shape=(self.m, self.n))
+
     def _refined_solve(self, Kx, lu, rhs, eps, row_on, refine, tol):
         """K z = rhs with the eps-free K by iterative refinement on the LDL' of K."""
         n, m = self.n, self.m
@@ -176,8 +181,8 @@ class DirectKKT:
               delta0=0.0, mult_max=1e8):
         """act_x / act_g: -1 lower active, +1 upper active, 0 inactive (equalities and fixed
         variables are always active).  Returns (QPResult or None, delta, info str)."""
-        n, m = self.n, self.m
-        J = sp.csc_matrix((jnz, self.model.J_indices, self.model.J_indptr), shape=(m, n))
+        n = self.n
+        J = self._jacobian(jnz)
         bounds = _Bounds(lo_g, up_g, lo_x, up_x)
         act_x, act_g = bounds.initial_active_set(act_x, act_g)
         gscale = max(1.0, float(np.abs(gf).max(initial=0.0)))
@@ -236,7 +241,6 @@ class DirectKKT:
             _apply_corrections(act_x, act_g, changes)
         return None, delta, "active set " + info
 
-
     def least_squares_step(self, jnz, b, lo_x, up_x, rho, act_x, *, max_tries=20,
                            refine=20, rtol=1e-9):
         """The normal step of an equality-constrained NLP's infeasible linearisation:
@@ -245,7 +249,7 @@ class DirectKKT:
         needs no inertia correction.  Returns (QPResult with slack = b - J d, or None;
         info str)."""
         n, m = self.n, self.m
-        J = sp.csc_matrix((jnz, self.model.J_indices, self.model.J_indptr), shape=(m, n))
+        J = self._jacobian(jnz)
         bounds = _Bounds(b, b, lo_x, up_x)
         act_x, act_g = bounds.initial_active_set(act_x, np.zeros(m, dtype=np.int8))
         row_on = np.ones(m, dtype=bool)
@@ -262,14 +266,9 @@ class DirectKKT:
             if lu is None or not good:
                 return None, "inertia (least squares)"
             rx = np.where(elim, t, -delta * t)
-            rhs = np.concatenate([rx, b - J @ t])
-            K = sp.csc_matrix((Kx, self.indices, self.indptr), shape=(n + m, n + m))
-            z = lu.solve(rhs)
-            for _ in range(refine):
-                res = rhs - K @ z
-                if float(np.abs(res).max(initial=0.0)) <= 1e-3 * rtol * bscale:
-                    break
-                z = z + lu.solve(res)
+            # (eps = 0: the -I block is the problem's own, not a regularisation to remove)
+            z = self._refined_solve(Kx, lu, np.concatenate([rx, b - J @ t]), 0.0, row_on,
+                                    refine, 1e-3 * rtol * bscale)
             if not np.isfinite(z).all():
                 return None, "nan (least squares)"
             d, y_g = z[:n], z[n:]

@@ -179,11 +179,7 @@ class SqpLoop:
             out.qres = sub.direct
             self.prof["direct_steps"] += 1
             qplog.trace.append(("direct", sub.dinfo, 0))
-        elif not (st.composite_mode or (
-                sub.direct_note is not None and pr > self.opts.termination.constr_viol_tol
-                and self.composite.direct_normal_step(st))):
-            # (after a failed direct solve at an infeasible point, the composite step goes
-            # first when its normal step is a direct solve: cheaper than OSQP on the QP)
+        elif not (st.composite_mode or self._composite_first(sub, pr)):
             out.qres, out.v, out.y = self._plain_qp(sub, qplog, "qp", st.ws_x, st.ws_y,
                                                     sub.upd)
         qres = out.qres
@@ -208,6 +204,12 @@ class SqpLoop:
                        f"status '{out.qres.status}' (step rejected; QP trace {qplog.trace})")
             return None
         return out
+
+    def _composite_first(self, sub: Subproblem, pr: float) -> bool:
+        """After a failed direct solve at an infeasible point, the composite step goes
+        before OSQP when its normal step is a direct solve (cheaper than OSQP on the QP)."""
+        return (sub.direct_note is not None and pr > self.opts.termination.constr_viol_tol
+                and self.composite.direct_normal_step(self.state))
 
     def _plain_qp(self, sub: Subproblem, qplog: QPLog, tag: str, ws_x, ws_y, upd):
         sub.ensure_p()

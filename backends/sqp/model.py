@@ -59,7 +59,6 @@ class Model:
     def __init__(self, nlp: NLP, hessian: str, expand: bool, eig_block_max: int,
                  with_gn: bool = False, separable: bool = False):
         self.n, self.m = nlp.n, nlp.m
-        n = self.n
         self.p_value = nlp.p_or_empty()
         self.eq_rows = np.flatnonzero(nlp.lbg == nlp.ubg)
         self.fixed = np.flatnonzero(nlp.lbx == nlp.ubx)
@@ -80,7 +79,7 @@ class Model:
         self.H_indptr = np.asarray(hs.colind(), dtype=np.int64)
         self.H_indices = np.asarray(hs.row(), dtype=np.int64)
         self.layout = HessianLayout(
-            n, self.H_indptr, self.H_indices, hessian == "gauss-newton", eig_block_max,
+            self.n, self.H_indptr, self.H_indices, hessian == "gauss-newton", eig_block_max,
             jtj_sparsity=self.fun_jtj.sparsity_out(0) if self.fun_jtj is not None else None,
             gn_sparsity=self.fun_gn.sparsity_out(0) if self.fun_gn is not None else None)
         self.nnz_p = self.layout.nnz_p

@@ -18,7 +18,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..result import Status
-from .convexify import fixed_hessian_values
 from .options import SqpOptions
 from .qp import OsqpQP, QPResult
 from .subproblem import QPLog, Subproblem
@@ -45,11 +44,10 @@ class QPOutcome:
 class CompositeStep:
     """Composite step of an infeasible linearisation; keeps its elastic OSQP problem."""
 
-    def __init__(self, opts: SqpOptions, model, bounded: np.ndarray, kkt=None,
-                 prof: dict | None = None):
+    def __init__(self, opts: SqpOptions, model, bounded: np.ndarray, kkt, prof: dict):
         self.opts, self.model, self.bounded = opts, model, bounded
-        self.kkt = kkt  # DirectKKT for the relaxed QP (None: OSQP only)
-        self.prof = prof if prof is not None else {"direct": 0.0}
+        self.kkt = kkt  # DirectKKT for the normal step and relaxed QP (None: OSQP only)
+        self.prof = prof  # the solve's profile (its "direct" seconds)
         self.elastic_qp: OsqpQP | None = None
 
     def solve(self, sub: Subproblem, qplog: QPLog, out: QPOutcome, qp: OsqpQP, state,
@@ -138,13 +136,12 @@ class CompositeStep:
     def _normal_direct(self, sub: Subproblem, qplog: QPLog, state) -> QPResult | None:
         """The normal step by the direct solve (NLPs whose rows are all equalities, no trust
         region): a bound-constrained least-squares problem; None if it is not solved."""
-        model = self.model
         if not self.direct_normal_step(state):
             return None
         td = time.perf_counter()
         qe, info = self.kkt.least_squares_step(
             sub.jnz, sub.lo_g, sub.lo_x, sub.up_x, self.opts.infeasibility.normal_prox,
-            np.zeros(model.n, dtype=np.int8),
+            np.zeros(self.model.n, dtype=np.int8),
             max_tries=self.opts.qp.direct_relaxed_max_tries)
         self.prof["direct"] += time.perf_counter() - td
         qplog.trace.append(("normal-direct", "solved" if qe is not None else info, 0))
@@ -170,9 +167,7 @@ class CompositeStep:
         qplog.trace.append(("relaxed-direct", info if res is None else "solved", 0))
         if res is None:
             return False
-        sub.Px = fixed_hessian_values(self.model, sub.hnz, state.gn_phase, delta)
-        sub.mu_used, sub.q, sub.direct, sub.delta_d = 0.0, sub.gf, res, delta
-        sub.n_mod, sub.pending = int(delta > 0), None
+        sub.use_direct(res, delta)
         state.delta_used = delta
         out.qres, out.relaxed, out.rhs_used = res, True, lo_r
         return True

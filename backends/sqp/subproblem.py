@@ -62,6 +62,14 @@ class Subproblem:
             self.Px, self.mu_used, self.n_mod = make()
             self.q = self.q_for(self.rhs_used)
 
+    def use_direct(self, res: QPResult, delta: float) -> None:
+        """Take a direct KKT solve's answer found after the build (the composite step's
+        relaxed QP): P becomes H + delta I, without augmentation."""
+        self.Px = fixed_hessian_values(self.model, self.hnz, self.gn, delta)
+        self.mu_used, self.n_mod, self.pending = 0.0, int(delta > 0), None
+        self.q = self.gf
+        self.direct, self.delta_d = res, delta
+
     def __post_init__(self):
         # fixed variables: x is clipped onto them, so their rhs is 0 and q is unchanged
         self.q = self.q_for(self.rhs_used)
@@ -136,10 +144,9 @@ class SubproblemBuilder:
             prof["convexify"] += time.perf_counter() - tc
             return out
 
-        Px, mu_used, n_mod, pending = None, 0.0, 0, hessian_values
-        if direct is not None:
-            Px, mu_used, n_mod = hessian_values()
-            pending = None
+        # (deferred unless the direct solve answered: only OSQP and the merit need P)
+        pending = hessian_values if direct is None else None
+        Px, mu_used, n_mod = (None, 0.0, 0) if pending else hessian_values()
         J = sp.csc_matrix((point.jnz, model.J_indices, model.J_indptr),
                           shape=(model.m, model.n))
         sub = Subproblem(model, hnz, state.gn_phase, point.gf, point.g, point.jnz, J, Px,
