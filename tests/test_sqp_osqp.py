@@ -269,3 +269,60 @@ def test_converged_only_at_tol_unless_the_acceptable_level_is_asked_for():
     loose = get_backend("sqp-osqp", tol=0.0, max_iter=40, acceptable_iter=3).solve(nlp)
     assert loose.status is Status.CONVERGED and "acceptable level only" in loose.message
     assert loose.iterations < strict.iterations
+
+
+def _box_qp_kkt(H: np.ndarray, delta_min: float):
+    """DirectKKT on min 1/2 d'Hd + g'd, -1 <= d <= 1, with one free row (sum d)."""
+    import types
+
+    import scipy.sparse as sp
+
+    from backends.sqp.kkt import DirectKKT
+
+    Hu = sp.csc_matrix(np.triu(H))
+    Jc = sp.csc_matrix(np.ones((1, H.shape[0])))
+    model = types.SimpleNamespace(n=H.shape[0], m=1, H_indices=Hu.indices,
+                                  H_indptr=Hu.indptr, J_indices=Jc.indices,
+                                  J_indptr=Jc.indptr, fun_gn=None)
+    kkt = DirectKKT(model)
+    kkt.delta_min = delta_min
+    return kkt, Hu.data, Jc.data
+
+
+def _assert_box_qp_optimal(H, g, d, tol=1e-9):
+    """KKT of the box QP checked independently: feasible, and the gradient's sign fits the
+    active side (zero where free)."""
+    grad = H @ d + g
+    assert np.all(np.abs(d) <= 1 + tol)
+    free = np.abs(d) < 1 - 1e-7
+    np.testing.assert_allclose(grad[free], 0.0, atol=tol * max(1.0, np.abs(g).max()))
+    assert np.all(grad[d <= -1 + 1e-7] >= -tol) and np.all(grad[d >= 1 - 1e-7] <= tol)
+
+
+def test_direct_active_set_does_not_cycle(monkeypatch):
+    """The block primal-dual active-set corrections cycle on some small convex box QPs
+    (3-6 variables, random SPD Hessians); after the first repeated active set the solve
+    changes one constraint at a time (least index) and reaches the optimum."""
+    from backends.sqp import kkt as kkt_module
+
+    rng = np.random.default_rng(0)
+    no_bounds = (np.array([-np.inf]), np.array([np.inf]))
+    qps = []
+    for _ in range(300):
+        n = int(rng.integers(3, 7))
+        A = rng.normal(size=(n, n))
+        qps.append((A @ A.T + 0.05 * np.eye(n), 3.0 * rng.normal(size=n)))
+
+    def solve(H, g):
+        n = g.size
+        kkt, hnz, jnz = _box_qp_kkt(H, 1e-12)
+        return kkt.solve(hnz, False, g, jnz, *no_bounds, -np.ones(n), np.ones(n),
+                         np.zeros(n, np.int8), np.zeros(1, np.int8), max_tries=30)
+
+    for H, g in qps:
+        res, _, info = solve(H, g)
+        assert res is not None, info
+        _assert_box_qp_optimal(H, g, res.d)
+    monkeypatch.setattr(kkt_module, "_least_index_change", lambda changes: changes)
+    cycled = sum(solve(H, g)[0] is None for H, g in qps)
+    assert cycled >= 5  # (the plain block rule: these QPs are cases that need the rule)

@@ -170,7 +170,7 @@ class DirectKKT:
         for _ in range(refine):  # (solves are cheap next to the factorisation)
             res = rhs - K0 @ z
             rn = float(np.abs(res).max(initial=0.0))
-            if not np.isfinite(rn) or rn <= tol or rn > 0.5 * last:
+            if not np.isfinite(rn) or rn <= tol or rn > 0.9 * last:  # (slow but steady at delta ~ eps)
                 break
             last = rn
             z = z + lu.solve(res)
@@ -178,13 +178,27 @@ class DirectKKT:
 
     def solve(self, hnz, gn, gf, jnz, lo_g, up_g, lo_x, up_x, act_x, act_g, *,
               max_tries=4, max_delta_trials=12, delta_max=1e10, refine=50, rtol=1e-9,
-              delta0=0.0, mult_max=1e8):
+              delta0=0.0, mult_max=1e8, blowup_fraction=0.05, max_damped_restarts=2):
         """act_x / act_g: -1 lower active, +1 upper active, 0 inactive (equalities and fixed
-        variables are always active).  Returns (QPResult or None, delta, info str)."""
+        variables are always active).  Returns (QPResult or None, delta, info str).
+
+        The primal-dual active-set iteration (Hintermueller, Ito & Kunisch, SIAM J. Optim.
+        13, 2003) converges when the reduced Hessian is well conditioned; with a nearly
+        singular one the first step is long, hits thousands of bounds at once, and the
+        iteration cycles among over-determined active sets.  When one correction adds more
+        than ``blowup_fraction`` of the variables, the solve restarts from the initial
+        active set with delta x10 (at least 1e-3), up to ``max_damped_restarts`` times: the
+        answer is then the exact solution of the QP with H + delta I, a proximal
+        (Levenberg-Marquardt) damping of the step as in the inertia correction."""
         n = self.n
         J = self._jacobian(jnz)
         bounds = _Bounds(lo_g, up_g, lo_x, up_x)
         act_x, act_g = bounds.initial_active_set(act_x, act_g)
+        act_x0, act_g0 = act_x.copy(), act_g.copy()
+        restarts = 0
+        seen: set[bytes] = set()
+        single = False  # one change per correction (Murty's least-index rule) once cycling
+        blowup = max(50, int(blowup_fraction * n))
         gscale = max(1.0, float(np.abs(gf).max(initial=0.0)))
         bscale = max(1.0, float(np.abs(np.concatenate(
             [lo_g[bounds.eq_g], lo_x[bounds.fix_x]])).max(initial=0.0)))
@@ -192,7 +206,9 @@ class DirectKKT:
         info = ""
         delta = float(delta0)
         eps = 1e-9
-        for _try in range(max_tries):
+        _try = -1
+        while _try + 1 < max_tries:
+            _try += 1
             elim = act_x != 0
             row_on = act_g != 0
             t = np.where(act_x < 0, lo_x, np.where(act_x > 0, up_x, 0.0))
@@ -227,7 +243,7 @@ class DirectKKT:
             drop_x, drop_g, add_lo, add_up, gadd_lo, gadd_up = changes
             n_changes = int((drop_x | add_lo | add_up).sum() + (drop_g | gadd_lo | gadd_up).sum())
             info = (f"try {_try}: stat {stat:.1e} feas {feas:.1e} delta {delta:.1e} "
-                    f"changes {n_changes}")
+                    f"changes {n_changes}" + (f" damped restarts {restarts}" if restarts else ""))
             if n_changes == 0:
                 if stat > dtol or feas > ftol:
                     return None, delta, "residual " + info
@@ -238,7 +254,25 @@ class DirectKKT:
                 res = QPResult(True, "direct", d, y_g, y_x, 0, time.perf_counter() - t0,
                                act_x=act_x.copy(), act_g=act_g.copy())
                 return res, delta, info
+            n_adds = int((add_lo | add_up).sum() + (gadd_lo | gadd_up).sum())
+            if n_adds > blowup and restarts < max_damped_restarts:
+                restarts += 1
+                delta = max(10.0 * delta, 1e-3)
+                act_x, act_g = act_x0.copy(), act_g0.copy()
+                _try = -1  # (a fresh budget of corrections)
+                seen.clear()
+                single = False
+                continue
+            if single:
+                changes = _least_index_change(changes)
             _apply_corrections(act_x, act_g, changes)
+            key = act_x.tobytes() + act_g.tobytes()
+            if key in seen and not single:
+                # the block corrections cycle: from here one change at a time, which
+                # terminates for a positive definite reduced Hessian (Murty, 1974)
+                single = True
+                _try = max(0, _try - max_tries)  # (a fresh budget for the single changes)
+            seen.add(key)
         return None, delta, "active set " + info
 
     def least_squares_step(self, jnz, b, lo_x, up_x, rho, act_x, *, max_tries=20,
@@ -318,6 +352,21 @@ class _Bounds:
         gadd_lo = (act_g == 0) & (np.maximum(self.lo_g - jd, 0.0) > ftol)
         gadd_up = (act_g == 0) & (np.maximum(jd - self.up_g, 0.0) > ftol)
         return bad_lo | bad_up, gbad_lo | gbad_up, add_lo, add_up, gadd_lo, gadd_up
+
+
+def _least_index_change(changes):
+    """The correction masks reduced to the change of least index (variables first, then
+    rows)."""
+    drop_x, drop_g, add_lo, add_up, gadd_lo, gadd_up = changes
+    on_x = np.flatnonzero(drop_x | add_lo | add_up)
+    keep_x = np.zeros_like(drop_x)
+    keep_g = np.zeros_like(drop_g)
+    if on_x.size:
+        keep_x[on_x[0]] = True
+    else:
+        keep_g[np.flatnonzero(drop_g | gadd_lo | gadd_up)[0]] = True
+    return (drop_x & keep_x, drop_g & keep_g, add_lo & keep_x, add_up & keep_x,
+            gadd_lo & keep_g, gadd_up & keep_g)
 
 
 def _apply_corrections(act_x, act_g, changes) -> None:
