@@ -170,7 +170,8 @@ class DirectKKT:
         for _ in range(refine):  # (solves are cheap next to the factorisation)
             res = rhs - K0 @ z
             rn = float(np.abs(res).max(initial=0.0))
-            if not np.isfinite(rn) or rn <= tol or rn > 0.9 * last:  # (slow but steady at delta ~ eps)
+            # (slow but steady when delta ~ eps: go on while it falls by 10 %)
+            if not np.isfinite(rn) or rn <= tol or rn > 0.9 * last:
                 break
             last = rn
             z = z + lu.solve(res)
