@@ -326,3 +326,20 @@ def test_direct_active_set_does_not_cycle(monkeypatch):
     monkeypatch.setattr(kkt_module, "_least_index_change", lambda changes: changes)
     cycled = sum(solve(H, g)[0] is None for H, g in qps)
     assert cycled >= 5  # (the plain block rule: these QPs are cases that need the rule)
+
+
+def test_direct_active_set_damps_a_step_that_hits_most_bounds():
+    """A correction that adds more than 5 % of the variables at once (here all 200: the
+    Hessian's curvature is 1e-8) restarts the active set with delta x10, twice; the answer
+    is the exact solution of the QP with H + delta I (delta as returned)."""
+    n = 200
+    H = 1e-8 * np.eye(n)
+    g = np.random.default_rng(3).normal(size=n)
+    kkt, hnz, jnz = _box_qp_kkt(H, 1e-9)
+    res, delta, info = kkt.solve(hnz, False, g, jnz, np.array([-np.inf]), np.array([np.inf]),
+                                 -np.ones(n), np.ones(n), np.zeros(n, np.int8),
+                                 np.zeros(1, np.int8), max_tries=10)
+    assert res is not None, info
+    assert "damped restarts 2" in info and delta == pytest.approx(1e-2)
+    _assert_box_qp_optimal(H + delta * np.eye(n), g, res.d)
+    assert kkt.n_fact <= 6

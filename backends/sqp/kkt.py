@@ -74,6 +74,7 @@ class DirectKKT:
         self.ldl = None  # qdldl.Solver: AMD order and symbolic factorisation once
         self.delta_last = 0.0
         self.delta_min = 1e-20  # smallest delta tried (the SQP sets its option)
+        self.damped_restarts = 2  # (ditto)
         self.n_fact = 0
         self._key = None
 
@@ -179,7 +180,7 @@ class DirectKKT:
 
     def solve(self, hnz, gn, gf, jnz, lo_g, up_g, lo_x, up_x, act_x, act_g, *,
               max_tries=4, max_delta_trials=12, delta_max=1e10, refine=50, rtol=1e-9,
-              delta0=0.0, mult_max=1e8, blowup_fraction=0.05, max_damped_restarts=2):
+              delta0=0.0, mult_max=1e8, blowup_fraction=0.05):
         """act_x / act_g: -1 lower active, +1 upper active, 0 inactive (equalities and fixed
         variables are always active).  Returns (QPResult or None, delta, info str).
 
@@ -188,7 +189,7 @@ class DirectKKT:
         singular one the first step is long, hits thousands of bounds at once, and the
         iteration cycles among over-determined active sets.  When one correction adds more
         than ``blowup_fraction`` of the variables, the solve restarts from the initial
-        active set with delta x10 (at least 1e-3), up to ``max_damped_restarts`` times: the
+        active set with delta x10 (at least 1e-3), up to ``damped_restarts`` times: the
         answer is then the exact solution of the QP with H + delta I, a proximal
         (Levenberg-Marquardt) damping of the step as in the inertia correction."""
         n = self.n
@@ -256,7 +257,7 @@ class DirectKKT:
                                act_x=act_x.copy(), act_g=act_g.copy())
                 return res, delta, info
             n_adds = int((add_lo | add_up).sum() + (gadd_lo | gadd_up).sum())
-            if n_adds > blowup and restarts < max_damped_restarts:
+            if n_adds > blowup and restarts < self.damped_restarts:
                 restarts += 1
                 delta = max(10.0 * delta, 1e-3)
                 act_x, act_g = act_x0.copy(), act_g0.copy()

@@ -107,6 +107,7 @@ class SqpLoop:
             self.kkt = model.kkt()
             self.kkt.delta_last = 0.0  # each solve starts afresh (repeatable)
             self.kkt.delta_min = opts.qp.direct_delta_min
+            self.kkt.damped_restarts = opts.qp.direct_damped_restarts
             self.fact0 = self.kkt.n_fact
         self.composite = CompositeStep(opts, model, self.bounded, self.kkt, self.prof)
         self.builder = SubproblemBuilder(opts, nlp, model, self.kkt, self.prof, self.qp.nrows)

@@ -193,6 +193,8 @@ class QPOptions:
     direct_delta_min: float = 1e-9  # smallest nonzero inertia correction of the direct solve
     # (absolute); an unpivoted LDL' of a singular Hessian block needs it
     direct_inequalities: bool = True  # the direct solve also for NLPs with inequality rows
+    direct_damped_restarts: int = 2  # restarts with delta x10 when an active-set correction
+    # adds more than 5 % of the variables at once (DirectKKT.solve)
 
     def __post_init__(self):
         _coerce(self)
