@@ -330,12 +330,13 @@ def test_direct_active_set_does_not_cycle(monkeypatch):
 
 def test_direct_active_set_damps_a_step_that_hits_most_bounds():
     """A correction that adds more than 5 % of the variables at once (here all 200: the
-    Hessian's curvature is 1e-8) restarts the active set with delta x10, twice; the answer
+    Hessian's curvature is 1e-8) restarts the active set with delta x10, twice (when so set); the answer
     is the exact solution of the QP with H + delta I (delta as returned)."""
     n = 200
     H = 1e-8 * np.eye(n)
     g = np.random.default_rng(3).normal(size=n)
     kkt, hnz, jnz = _box_qp_kkt(H, 1e-9)
+    kkt.damped_restarts = 2
     res, delta, info = kkt.solve(hnz, False, g, jnz, np.array([-np.inf]), np.array([np.inf]),
                                  -np.ones(n), np.ones(n), np.zeros(n, np.int8),
                                  np.zeros(1, np.int8), max_tries=10)
