@@ -171,8 +171,11 @@ class DirectKKT:
         for _ in range(refine):  # (solves are cheap next to the factorisation)
             res = rhs - K0 @ z
             rn = float(np.abs(res).max(initial=0.0))
-            # (slow but steady when delta ~ eps: go on while it falls by 10 %)
-            if not np.isfinite(rn) or rn <= tol or rn > 0.9 * last:
+            # stop when it stalls: below 100 tol (10x below what the QP's KKT test needs)
+            # a fall by less than half, above it by less than 10 % (slow but steady
+            # refinements when delta ~ eps)
+            if (not np.isfinite(rn) or rn <= tol or rn > 0.9 * last
+                    or (rn <= 100.0 * tol and rn > 0.5 * last)):
                 break
             last = rn
             z = z + lu.solve(res)
