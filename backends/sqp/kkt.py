@@ -212,8 +212,10 @@ class DirectKKT:
         delta = float(delta0)
         eps = 1e-9
         _try = -1
+        tries = 0  # (all of them, for the message)
         while _try + 1 < max_tries:
             _try += 1
+            tries += 1
             elim = act_x != 0
             row_on = act_g != 0
             t = np.where(act_x < 0, lo_x, np.where(act_x > 0, up_x, 0.0))
@@ -247,7 +249,7 @@ class DirectKKT:
                        float(np.abs(d - t)[elim].max(initial=0.0)))
             drop_x, drop_g, add_lo, add_up, gadd_lo, gadd_up = changes
             n_changes = int((drop_x | add_lo | add_up).sum() + (drop_g | gadd_lo | gadd_up).sum())
-            info = (f"try {_try}: stat {stat:.1e} feas {feas:.1e} delta {delta:.1e} "
+            info = (f"try {tries - 1}: stat {stat:.1e} feas {feas:.1e} delta {delta:.1e} "
                     f"changes {n_changes}" + (f" damped restarts {restarts}" if restarts else ""))
             if n_changes == 0:
                 if stat > dtol or feas > ftol:
@@ -276,7 +278,7 @@ class DirectKKT:
                 # the block corrections cycle: from here one change at a time, which
                 # terminates for a positive definite reduced Hessian (Murty, 1974)
                 single = True
-                _try = max(0, _try - max_tries)  # (a fresh budget for the single changes)
+                _try = -max_tries  # (twice the budget for the single changes)
             seen.add(key)
         return None, delta, "active set " + info
 
