@@ -21,7 +21,10 @@ QP at iterate x with multipliers lam (CasADi sign convention, L = f + lam_g'g + 
   IPOPT-style inertia correction (P = H + delta I, convex on the active constraints' null
   space, delta >= ``direct_delta_min``); the answer is taken only if the QP's KKT
   conditions hold (every bound and inequality, multiplier signs), else OSQP solves the QP
-  as above.
+  as above.  Its active set is corrected by primal-dual active-set steps (Hintermueller,
+  Ito & Kunisch 2003), one change at a time (Murty's least-index rule) once they cycle;
+  a step that hits more than 5 % of the bounds at once restarts with delta x10
+  (``direct_damped_restarts``).
 * Globalisation (:mod:`.globalisation`): the filter line search of Waechter & Biegler
   (2005, 2006) on (||viol(g)||_1, f), with the violation kept below max(1, its value at
   x0) and a second-order correction; the l1 merit line search (Byrd-Nocedal-Waltz penalty

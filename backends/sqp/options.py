@@ -174,8 +174,10 @@ class QPOptions:
     defaults of :attr:`osqp_settings` (kept as a read-only mapping).  The direct solve
     (``direct_qp``, :class:`backends.sqp.kkt.DirectKKT`) factorises the KKT matrix with
     QDLDL (an unpivoted LDL', its order and symbolic factorisation computed once) and
-    corrects the guessed active set up to ``direct_max_tries`` times; the composite step's
-    relaxed QP and, for all-equality NLPs, its normal step go there too.
+    corrects the guessed active set up to ``direct_max_tries`` times (twice that once the
+    corrections cycle and go one change at a time; ``direct_damped_restarts`` restarts with
+    delta x10 after a correction that adds more than 5 % of the variables); the composite
+    step's relaxed QP and, for all-equality NLPs, its normal step go there too.
     """
 
     qp_eps_max: float = 1e-3  # loosest OSQP eps_abs/eps_rel (far from the solution)
