@@ -167,19 +167,26 @@ class DirectKKT:
         K0 = sp.csc_matrix((Kx, self.indices, self.indptr), shape=(n + m, n + m))
         K0 = K0 + sp.diags(np.concatenate([np.zeros(n), np.where(row_on, eps, 0.0)]))
         z = lu.solve(rhs)
-        last = np.inf
+        best, best_z, stalls = np.inf, z, 0
         for _ in range(refine):  # (solves are cheap next to the factorisation)
             res = rhs - K0 @ z
             rn = float(np.abs(res).max(initial=0.0))
-            # stop when it stalls: below 100 tol (10x below what the QP's KKT test needs)
-            # a fall by less than half, above it by less than 10 % (slow but steady
-            # refinements when delta ~ eps)
-            if (not np.isfinite(rn) or rn <= tol or rn > 0.9 * last
-                    or (rn <= 100.0 * tol and rn > 0.5 * last)):
+            if not np.isfinite(rn):
                 break
-            last = rn
+            # progress: a fall by half below 100 tol (10x below what the QP's KKT test
+            # needs), by 10 % above it; the residual need not fall at every step (a
+            # nearly singular K with delta ~ eps), so two steps in a row without progress
+            # end it, and the best z is kept
+            if rn < (0.5 if rn <= 100.0 * tol else 0.9) * best:
+                stalls = 0
+            else:
+                stalls += 1
+            if rn < best:
+                best, best_z = rn, z
+            if rn <= tol or stalls >= 2:
+                break
             z = z + lu.solve(res)
-        return z
+        return best_z
 
     def solve(self, hnz, gn, gf, jnz, lo_g, up_g, lo_x, up_x, act_x, act_g, *,
               max_tries=4, max_delta_trials=12, delta_max=1e10, refine=50, rtol=1e-9,
