@@ -218,10 +218,8 @@ class DirectKKT:
         info = ""
         delta = float(delta0)
         eps = 1e-9
-        _try = -1
-        tries = 0  # (all of them, for the message)
-        while _try + 1 < max_tries:
-            _try += 1
+        tries, budget = 0, max_tries
+        while tries < budget:
             tries += 1
             elim = act_x != 0
             row_on = act_g != 0
@@ -273,7 +271,7 @@ class DirectKKT:
                 restarts += 1
                 delta = max(10.0 * delta, 1e-3)
                 act_x, act_g = act_x0.copy(), act_g0.copy()
-                _try = -1  # (a fresh budget of corrections)
+                budget = tries + max_tries  # (a fresh budget of corrections)
                 seen.clear()
                 single = False
                 continue
@@ -285,7 +283,7 @@ class DirectKKT:
                 # the block corrections cycle: from here one change at a time, which
                 # terminates for a positive definite reduced Hessian (Murty, 1974)
                 single = True
-                _try = -max_tries  # (twice the budget for the single changes)
+                budget = tries + 2 * max_tries - 1  # (about twice the budget for them)
             seen.add(key)
         return None, delta, "active set " + info
 
