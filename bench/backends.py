@@ -12,7 +12,9 @@ in FATROP's stage-wise form (the next state a control of the stage before; the o
 ``fatrop`` accepts).  ``gait-id``: size = trial
 seconds (50 nodes per second; 10 s = 501 nodes), the closed-loop identification NLP of
 :mod:`pinid.benchmark` (free gains, x0 = IPOPT stage-0 solution with the gains 30-50 % off the
-truth); ``gait-id-near``: the same with the gains 7.5-12.5 % off; ``gait-id-default``: the
+truth; sqp-osqp with its defaults, capped at 900 s); ``gait-id-near``: the same with the
+gains 7.5-12.5 % off (sqp-osqp with :data:`pinid.benchmark.SQP_OPTIONS`, the configuration
+of the slow tests on this formulation); ``gait-id-default``: the
 identification ``pinid identify`` solves (pinid's default formulation: torque knots,
 contact-phase rows) on the 10-s trial ``pinid synth`` makes, from a user's start (the stages
 solved with IPOPT, the gains 30-50 % off), IPOPT with pinid's options, sqp-osqp with its
@@ -73,7 +75,7 @@ def _default_identification(seconds: int) -> NLP:
                                             start_gains=START_GAINS).nlp
 
 
-register_problem("gait-id", _identification, (10,), {"sqp-osqp": _gait_sqp_options()})
+register_problem("gait-id", _identification, (10,), {"sqp-osqp": {"max_wall_time": 900.0}})
 def _ipopt_identification_options() -> dict:
     from pinid.closed_loop import IPOPT_OPTIONS
 

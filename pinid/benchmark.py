@@ -53,9 +53,10 @@ NEAR_START_GAINS = Gains(P1=0.7875, P2=0.74375, Kp_hip=1350.0, Kd_hip=138.75, Kp
 # with: with the filter, the solve from IPOPT's optimum without its multipliers ended at the
 # 500-iteration limit on the 2-s and the 10-s near-start problem; with the merit and delta >=
 # 1e-9, the 10-s near-start solve ended in a higher minimum (0.3220 against IPOPT's 0.2931).
+# No interior phase (it came later; the defaults have it).
 SQP_OPTIONS = {"hessian": "gn-exact", "qp_eps_max": 1e-5, "qp_eps_min": 1e-8,
                "polish_below": 1e9, "max_wall_time": 900.0, "line_search": "merit",
-               "direct_delta_min": 0.0}
+               "direct_delta_min": 0.0, "barrier_mu_init": 0.0}
 
 FORMULATION = Formulation(torque_knot_interval=None, contact_margin_bw=None,
                           torque_rate_weight=0.1)

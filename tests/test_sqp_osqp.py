@@ -330,8 +330,8 @@ def test_direct_active_set_does_not_cycle(monkeypatch):
 
 def test_direct_active_set_damps_a_step_that_hits_most_bounds():
     """A correction that adds more than 5 % of the variables at once (here all 200: the
-    Hessian's curvature is 1e-8) restarts the active set with delta x10, twice (when so set); the answer
-    is the exact solution of the QP with H + delta I (delta as returned)."""
+    Hessian's curvature is 1e-8) restarts the active set with delta x10, twice (when so
+    set); the answer is the exact solution of the QP with H + delta I (delta as returned)."""
     n = 200
     H = 1e-8 * np.eye(n)
     g = np.random.default_rng(3).normal(size=n)

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
+
+import numpy as np
 
 from ..base import Backend
 from ..nlp import NLP
-from ..result import Result
+from ..result import Result, Status, bound_violation
+from .barrier import BarrierModel, interior_point, phase_options
 from .loop import SqpLoop, failed_result
 from .model import ModelCache
 from .options import SqpOptions
@@ -54,9 +58,84 @@ class SqpOsqpBackend(Backend):
             return failed_result(self.name, x0, lam_g0, lam_x0, t0, "building CasADi "
                                  f"functions failed: {type(exc).__name__}: {exc}")
         try:
-            loop = SqpLoop(self.options, self.name, nlp, model, x0, lam_g0, lam_x0, t0)
-            self.last_log = loop.log
-            return loop.run()
+            phases = []
+            previous = None
+            if self._wants_interior_phase(nlp, model, x0):
+                x0, lam_g0, lam_x0, phases, previous = self._interior_phase(
+                    nlp, model, x0, lam_g0, lam_x0, t0)
+            used = sum(r.iterations for _, r in phases)
+            opts = self.options
+            if phases:
+                opts = opts.replace(max_iter=max(opts.termination.max_iter - used, 1))
+            loop = SqpLoop(opts, self.name, nlp, model, x0, lam_g0, lam_x0, t0,
+                           previous=previous)
+            result = loop.run()
+            if phases:
+                result = _with_phases(result, phases)
+            self.last_log = result.stats.get("log", loop.log)
+            return result
         except Exception as exc:  # noqa: BLE001 - backends never raise on solver failure
             return failed_result(self.name, x0, lam_g0, lam_x0, t0,
                                  f"SQP crashed: {type(exc).__name__}: {exc}")
+
+    def _wants_interior_phase(self, nlp: NLP, model, x0) -> bool:
+        bo = self.options.barrier
+        if not bo.schedule():
+            return False
+        if not bo.barrier_infeasible_start_only:
+            return True
+        _, g = model.fg(np.clip(x0, nlp.lbx, nlp.ubx))
+        g = np.asarray(g, dtype=float).ravel()
+        return not (bound_violation(g, nlp.lbg, nlp.ubg)
+                    <= self.options.termination.constr_viol_tol)
+
+    def _interior_phase(self, nlp: NLP, model, x, lam_g, lam_x, t0: float):
+        """SQP solves of the barrier problems (:mod:`backends.sqp.barrier`) from x pushed
+        into the interior; returns the SQP proper's start (x, lam_g, lam_x), the
+        [(mu, Result)] of the phases and the last phase's loop.  A phase that fails ends
+        the interior phase there."""
+        bo = self.options.barrier
+        x = interior_point(x, nlp.lbx, nlp.ubx)
+        phases, loop = [], None
+        budget = self.options.termination.max_iter
+        for mu in bo.schedule():
+            cap = min(bo.barrier_phase_max_iter, budget - 1)
+            if cap < 1:
+                break
+            barrier_model = BarrierModel(model, nlp.lbx, nlp.ubx, mu)
+            if self.options.verbose:
+                print(f"sqp-osqp: interior phase, barrier weight mu = {mu:g}")
+            loop = SqpLoop(phase_options(self.options, mu, cap), self.name, nlp,
+                           barrier_model, x, lam_g, lam_x, t0,
+                           bound_fraction=bo.fraction_to_boundary, previous=loop)
+            result = loop.run()
+            phases.append((mu, result))
+            budget -= result.iterations
+            if not np.isfinite(result.x).all() or barrier_model.barrier(result.x) == np.inf:
+                break  # (keep the last interior point)
+            x, lam_g, lam_x = result.x, result.lam_g, result.lam_x
+            if result.status in (Status.FAILED, Status.INFEASIBLE):
+                break
+        return x, lam_g, lam_x, phases, loop
+
+
+def _with_phases(result: Result, phases) -> Result:
+    """``result`` of the SQP proper with the interior phase's iterations, profile and log
+    (each log entry of a phase carries its ``barrier_mu``) put before its own."""
+    log, profile, offset = [], {}, 0
+    for mu, phase in phases + [(0.0, result)]:
+        for entry in phase.stats.get("log", []):
+            log.append(dict(entry, iter=entry["iter"] + offset, barrier_mu=mu))
+        offset += phase.iterations
+        for key, value in phase.stats.get("profile", {}).items():
+            if isinstance(value, int | float) and key not in ("total", "build"):
+                profile[key] = profile.get(key, 0) + value
+    # (each loop's "build" is its time from the solve's start: the first one's is the build)
+    profile["build"] = phases[0][1].stats.get("profile", {}).get("build", 0.0)
+    profile["total"] = result.wall_time_s
+    weights = ", ".join(f"{mu:g}" for mu, _ in phases)
+    message = (f"{result.message} (after an interior phase of "
+               f"{sum(p.iterations for _, p in phases)} iterations, mu = {weights})")
+    stats = dict(result.stats, log=log, profile=profile,
+                 barrier_phases=[(mu, p.status.value, p.iterations) for mu, p in phases])
+    return dataclasses.replace(result, iterations=offset, message=message, stats=stats)

@@ -84,11 +84,15 @@ class SqpLoop:
     """One solve of ``nlp`` from (x, lam_g, lam_x) with the functions of ``model``."""
 
     def __init__(self, opts: SqpOptions, backend: str, nlp, model: Model, x, lam_g, lam_x,
-                 t0: float):
+                 t0: float, bound_fraction: float | None = None,
+                 previous: SqpLoop | None = None):
         self.opts, self.backend, self.nlp, self.model, self.t0 = opts, backend, nlp, model, t0
         self.bounded = np.flatnonzero(np.isfinite(nlp.lbx) | np.isfinite(nlp.ubx))
         self.point = Point(np.clip(x, nlp.lbx, nlp.ubx), lam_g, lam_x)
-        self.qp = OsqpQP(model, self.bounded, opts.qp.osqp_settings, elastic=False)
+        # (a loop after another of the same solve, ``previous``, keeps its OSQP problems:
+        # their patterns are the NLP's)
+        self.qp = previous.qp if previous is not None else \
+            OsqpQP(model, self.bounded, opts.qp.osqp_settings, elastic=False)
         self.log: list[dict] = []
         self.prof = {"eval": 0.0, "hess": 0.0, "convexify": 0.0, "qp": 0.0, "qp_iters": 0,
                      "line_search": 0.0, "kkt": 0.0, "gn_iters": 0, "direct": 0.0,
@@ -110,7 +114,10 @@ class SqpLoop:
             self.kkt.damped_restarts = opts.qp.direct_damped_restarts
             self.fact0 = self.kkt.n_fact
         self.composite = CompositeStep(opts, model, self.bounded, self.kkt, self.prof)
-        self.builder = SubproblemBuilder(opts, nlp, model, self.kkt, self.prof, self.qp.nrows)
+        if previous is not None:
+            self.composite.elastic_qp = previous.composite.elastic_qp
+        self.builder = SubproblemBuilder(opts, nlp, model, self.kkt, self.prof, self.qp.nrows,
+                                         bound_fraction)
         self.prof["build"] = time.perf_counter() - t0  # CasADi functions, patterns
         self.status: Status | None = None
         self.message = ""

@@ -11,7 +11,7 @@ from .._functions import BufferedFunction
 from ..nlp import NLP
 from ..separable import derivative_functions
 from .kkt import DirectKKT
-from .sparsity import HessianLayout
+from .sparsity import HessianLayout, csc_entries, union_pattern
 
 __all__ = ["Model", "ModelCache"]
 
@@ -75,9 +75,13 @@ class Model:
         js = self.fun_all.sparsity_out(3)
         self.J_indptr = np.asarray(js.colind(), dtype=np.int64)
         self.J_indices = np.asarray(js.row(), dtype=np.int64)
-        hs = self.fun_hess.sparsity_out(0)
-        self.H_indptr = np.asarray(hs.colind(), dtype=np.int64)
-        self.H_indices = np.asarray(hs.row(), dtype=np.int64)
+        # H's pattern with every diagonal entry (a barrier term's curvature goes there);
+        # CasADi's values are scattered into it when it lacks some
+        hr, hc = csc_entries(self.fun_hess.sparsity_out(0))
+        diag = np.arange(self.n)
+        self.H_indptr, self.H_indices, pos = union_pattern([hr, diag], [hc, diag], self.n)
+        self._h_scatter = pos(hr, hc) if self.H_indices.size > hr.size else None
+        self.h_diagonal = pos(diag, diag)
         self.layout = HessianLayout(
             self.n, self.H_indptr, self.H_indices, hessian == "gauss-newton", eig_block_max,
             jtj_sparsity=self.fun_jtj.sparsity_out(0) if self.fun_jtj is not None else None,
@@ -166,7 +170,12 @@ class Model:
         return float(f[0]), gf, g, jnz
 
     def hess(self, x, lam_g):
-        return self.fun_hess(x, self.p_value, lam_g)[0]
+        values = self.fun_hess(x, self.p_value, lam_g)[0]
+        if self._h_scatter is None:
+            return values
+        out = np.zeros(self.H_indices.size)
+        out[self._h_scatter] = values
+        return out
 
     def hess_gn(self, x):
         return self.fun_gn(x, self.p_value)[0]

@@ -15,7 +15,7 @@ from types import MappingProxyType
 from typing import Any
 
 __all__ = ["TerminationOptions", "HessianOptions", "GlobalisationOptions",
-           "InfeasibilityOptions", "QPOptions", "SqpOptions"]
+           "InfeasibilityOptions", "QPOptions", "BarrierOptions", "SqpOptions"]
 
 _HESSIANS = ("exact", "gauss-newton", "auto", "gn-exact")
 _CONVEXIFY = ("finsler", "abs", "clip", "none")
@@ -224,9 +224,59 @@ class QPOptions:
         return settings
 
 
+@dataclass(frozen=True)
+class BarrierOptions:
+    """An interior first phase (:mod:`backends.sqp.barrier`): before the SQP proper, SQP
+    solves of the log-barrier problems min f - mu sum(log(x - lbx) + log(ubx - x)) for a
+    falling mu (Fiacco & McCormick's barrier method; mu's schedule, the barrier error
+    test and the fraction-to-the-boundary rule as in IPOPT, Waechter & Biegler, Math.
+    Program. 106, 2006, sec. 2.1 and 3.1), each to a barrier KKT error of
+    ``barrier_tol_factor`` x mu or ``barrier_phase_max_iter`` iterations.  It runs from
+    starts that violate the constraints (``barrier_infeasible_start_only``); off with
+    ``barrier_mu_init = 0``.
+    """
+
+    barrier_mu_init: float = 0.1  # first barrier weight mu (IPOPT's mu_init; 0: no interior
+    # phase)
+    barrier_mu_final: float = 1e-3  # the interior phase ends once mu falls below this
+    barrier_mu_factor: float = 0.2  # mu <- min(factor mu, mu ** power) (IPOPT's kappa_mu)
+    barrier_mu_power: float = 1.5  # (IPOPT's theta_mu)
+    barrier_tol_factor: float = 10.0  # a phase ends at barrier KKT error <= this x mu
+    barrier_phase_max_iter: int = 30  # SQP iterations per barrier problem at most
+    barrier_infeasible_start_only: bool = True  # skip the phase from a start that meets
+    # the constraints (max violation <= constr_viol_tol): the phase is for becoming feasible
+    fraction_to_boundary: float = 0.99  # a step keeps this fraction of the distance to
+    # each bound (IPOPT's tau_min), so the iterates stay strictly inside
+
+    def __post_init__(self):
+        _coerce(self)
+        if not self.barrier_mu_init >= 0.0:
+            raise ValueError(f"barrier_mu_init must be >= 0, got {self.barrier_mu_init}")
+        if not 0.0 < self.barrier_mu_factor < 1.0:
+            raise ValueError(f"barrier_mu_factor must be in (0, 1), got "
+                             f"{self.barrier_mu_factor}")
+        if not 1.0 < self.barrier_mu_power < 2.0:
+            raise ValueError(f"barrier_mu_power must be in (1, 2), got "
+                             f"{self.barrier_mu_power}")
+        if not 0.0 < self.fraction_to_boundary < 1.0:
+            raise ValueError(f"fraction_to_boundary must be in (0, 1), got "
+                             f"{self.fraction_to_boundary}")
+        if self.barrier_phase_max_iter < 1:
+            raise ValueError(f"barrier_phase_max_iter must be >= 1, got "
+                             f"{self.barrier_phase_max_iter}")
+
+    def schedule(self) -> list[float]:
+        """The barrier weights of the interior phase, first to last (empty if off)."""
+        mus, mu = [], self.barrier_mu_init
+        while mu >= self.barrier_mu_final and mu > 0.0:
+            mus.append(mu)
+            mu = min(self.barrier_mu_factor * mu, mu ** self.barrier_mu_power)
+        return mus
+
+
 _GROUPS = {"termination": TerminationOptions, "hessian": HessianOptions,
            "globalisation": GlobalisationOptions, "infeasibility": InfeasibilityOptions,
-           "qp": QPOptions}
+           "qp": QPOptions, "barrier": BarrierOptions}
 
 
 @dataclass(frozen=True)
@@ -238,6 +288,7 @@ class SqpOptions:
     globalisation: GlobalisationOptions = field(default_factory=GlobalisationOptions)
     infeasibility: InfeasibilityOptions = field(default_factory=InfeasibilityOptions)
     qp: QPOptions = field(default_factory=QPOptions)
+    barrier: BarrierOptions = field(default_factory=BarrierOptions)
     verbose: bool = False
 
     @classmethod

@@ -111,10 +111,12 @@ class QPLog:
 class SubproblemBuilder:
     """Builds the Subproblem of each iterate (Hessian, convexification, direct solve)."""
 
-    def __init__(self, opts: SqpOptions, nlp, model: Model, kkt, prof: dict, qp_rows: int):
+    def __init__(self, opts: SqpOptions, nlp, model: Model, kkt, prof: dict, qp_rows: int,
+                 bound_fraction: float | None = None):
         self.opts, self.nlp, self.model, self.kkt = opts, nlp, model, kkt
         self.prof = prof
         self.qp_rows = qp_rows
+        self.bound_fraction = bound_fraction  # QP steps keep 1 - this of each bound distance
 
     def build(self, point, state, err: float) -> Subproblem | None:
         """The Subproblem at ``point``; None if the Hessian is not finite."""
@@ -134,7 +136,10 @@ class SubproblemBuilder:
             on = (((x <= nlp.lbx) & (point.lam_x < 0))
                   | ((x >= nlp.ubx) & (point.lam_x > 0)))
             dset = np.union1d(model.fixed, np.flatnonzero(on))
-        bounds = (nlp.lbg - point.g, nlp.ubg - point.g, nlp.lbx - x, nlp.ubx - x)
+        lo_x, up_x = nlp.lbx - x, nlp.ubx - x
+        if self.bound_fraction is not None:  # interior phase: stay off the bounds
+            lo_x, up_x = self.bound_fraction * lo_x, self.bound_fraction * up_x
+        bounds = (nlp.lbg - point.g, nlp.ubg - point.g, lo_x, up_x)
         direct, delta_d, dinfo, note = self._direct(point, state, hnz, bounds)
         state.direct_wait -= 1
 
