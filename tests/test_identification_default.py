@@ -10,7 +10,8 @@ Measured before the torque knots at the phase changes became the default (a clea
 .ci/run on a 2-core machine): converged after 3587 iterations, 1230 s, RMS 0.472°, P1 −0.2 %,
 P2 +0.2 %, Kp/Kd hip −4.3 %/−0.4 %, Kp/Kd knee −17.4 %/−16.7 %. With the node derivatives and
 the acceptable stop the test passed in 96 s (``pytest -n 2``), so CI runs it. F1 (the default
-starts a user gets) is in ``test_identification.py``.
+starts a user gets) is in ``test_identification.py``. The same start with every stage solved by
+sqp-osqp must recover the gains too, at an RMS within 2 % of IPOPT's.
 """
 
 import subprocess
@@ -66,9 +67,30 @@ def test_synth_command_makes_a_dynamically_consistent_trial(synthesized, referen
     assert "standard errors the identification can reach at 0.5° noise" in stdout
 
 
-@pytest.mark.slow
-def test_default_formulation_recovers_gains_from_a_wrong_start(synthesized, reference_urdf):
+@pytest.fixture(scope="module")
+def ipopt_identification(synthesized, reference_urdf):
+    """(trial, model, the identification by IPOPT from the first wrong start)."""
     _, trial = synthesized
     model = GaitModel.from_urdf(reference_urdf)
-    result = identify(trial, starts=1, seed=1, model=model, initial_gains=WRONG[:1])
+    return trial, model, identify(trial, starts=1, seed=1, model=model,
+                                  initial_gains=WRONG[:1])
+
+
+@pytest.mark.slow
+def test_default_formulation_recovers_gains_from_a_wrong_start(ipopt_identification):
+    trial, model, result = ipopt_identification
     assert_recovered(result, trial, model)
+
+
+@pytest.mark.slow
+def test_sqp_osqp_recovers_gains_from_the_same_wrong_start(ipopt_identification):
+    """The same identification with every stage solved by sqp-osqp (its interior phase keeps
+    the first iterates off the bounds; without it the gains were not recovered: RMS 0.75°,
+    Kp_hip +77 %): converged, recovered, RMS within 2 % of IPOPT's. Measured: RMS 0.443°
+    (IPOPT 0.4426°), 448 iterations, 94 s."""
+    trial, model, ipopt = ipopt_identification
+    result = identify(trial, starts=1, seed=1, model=model, initial_gains=WRONG[:1],
+                      backend="sqp-osqp")
+    assert result.starts[0].status == "converged", result.starts[0].message
+    assert_recovered(result, trial, model)
+    assert result.best.rms_deg <= 1.02 * ipopt.best.rms_deg

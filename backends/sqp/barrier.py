@@ -14,9 +14,13 @@ barrier; the phase ends at a barrier KKT error of ``barrier_tol_factor`` x mu (I
 kappa_epsilon) or after ``barrier_phase_max_iter`` iterations.  The SQP proper starts from
 the last phase's point.
 
-Measured on pinid's fixed-gain identification stage (S1, 10 s, start 0 of the slow tests),
-from the same start: the SQP alone ends at f = 12.677, IPOPT at 12.249; after the interior
-phase (mu = 0.1, 0.02, 0.0028, 30 iterations each) the SQP ends at 12.327.
+Measured from the same starts (the local minimum each solver ends in): pinid's fixed-gain
+identification stage (S1, 10 s, start 0 of the slow tests) — the SQP alone 12.677, IPOPT
+12.249, with the phase 12.347 (222 iterations in all; the identification from there recovers
+the gains, as from IPOPT's, though with 30 iterations per phase the stage ends lower, at
+12.296, and the identification does not); the paper formulation's far start
+(``bench/backends.py --problems gait-id``) — the SQP alone 1.2367 (three gains on their
+bounds), IPOPT 0.5261, with the phase 0.4202.
 """
 
 from __future__ import annotations

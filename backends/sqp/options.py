@@ -242,7 +242,8 @@ class BarrierOptions:
     barrier_mu_factor: float = 0.2  # mu <- min(factor mu, mu ** power) (IPOPT's kappa_mu)
     barrier_mu_power: float = 1.5  # (IPOPT's theta_mu)
     barrier_tol_factor: float = 10.0  # a phase ends at barrier KKT error <= this x mu
-    barrier_phase_max_iter: int = 30  # SQP iterations per barrier problem at most
+    barrier_phase_max_iter: int = 60  # SQP iterations per barrier problem at most (30: S1's
+    # start 0 ends in another minimum, Kd_hip +415 %; 60: recovered)
     barrier_infeasible_start_only: bool = True  # skip the phase from a start that meets
     # the constraints (max violation <= constr_viol_tol): the phase is for becoming feasible
     fraction_to_boundary: float = 0.99  # a step keeps this fraction of the distance to
