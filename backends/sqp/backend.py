@@ -58,11 +58,11 @@ class SqpOsqpBackend(Backend):
             return failed_result(self.name, x0, lam_g0, lam_x0, t0, "building CasADi "
                                  f"functions failed: {type(exc).__name__}: {exc}")
         try:
-            phases = []
-            previous = None
-            if self._wants_interior_phase(nlp, model, x0):
+            phases, previous = [], None
+            schedule = self.options.barrier.schedule()
+            if schedule and self._infeasible_enough(nlp, model, x0):
                 x0, lam_g0, lam_x0, phases, previous = self._interior_phase(
-                    nlp, model, x0, lam_g0, lam_x0, t0)
+                    nlp, model, x0, lam_g0, lam_x0, t0, schedule)
             used = sum(r.iterations for _, r in phases)
             opts = self.options
             if phases:
@@ -78,18 +78,17 @@ class SqpOsqpBackend(Backend):
             return failed_result(self.name, x0, lam_g0, lam_x0, t0,
                                  f"SQP crashed: {type(exc).__name__}: {exc}")
 
-    def _wants_interior_phase(self, nlp: NLP, model, x0) -> bool:
-        bo = self.options.barrier
-        if not bo.schedule():
-            return False
-        if not bo.barrier_infeasible_start_only:
+    def _infeasible_enough(self, nlp: NLP, model, x0) -> bool:
+        """Whether the interior phase runs from x0 (``barrier_infeasible_start_only``: only
+        if x0 violates the constraints by more than constr_viol_tol)."""
+        if not self.options.barrier.barrier_infeasible_start_only:
             return True
         _, g = model.fg(np.clip(x0, nlp.lbx, nlp.ubx))
         g = np.asarray(g, dtype=float).ravel()
         return not (bound_violation(g, nlp.lbg, nlp.ubg)
                     <= self.options.termination.constr_viol_tol)
 
-    def _interior_phase(self, nlp: NLP, model, x, lam_g, lam_x, t0: float):
+    def _interior_phase(self, nlp: NLP, model, x, lam_g, lam_x, t0: float, schedule):
         """SQP solves of the barrier problems (:mod:`backends.sqp.barrier`) from x pushed
         into the interior; returns the SQP proper's start (x, lam_g, lam_x), the
         [(mu, Result)] of the phases and the last phase's loop.  A phase that fails ends
@@ -98,7 +97,7 @@ class SqpOsqpBackend(Backend):
         x = interior_point(x, nlp.lbx, nlp.ubx)
         phases, loop = [], None
         budget = self.options.termination.max_iter
-        for mu in bo.schedule():
+        for mu in schedule:
             cap = min(bo.barrier_phase_max_iter, budget - 1)
             if cap < 1:
                 break

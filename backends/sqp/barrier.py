@@ -25,8 +25,6 @@ bounds), IPOPT 0.5261, with the phase 0.4202.
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 
 from .model import Model
@@ -51,28 +49,22 @@ class BarrierModel:
         free = lbx < ubx
         self.lower = np.flatnonzero(free & np.isfinite(lbx))
         self.upper = np.flatnonzero(free & np.isfinite(ubx))
-        self.lbx, self.ubx = lbx, ubx
+        self.lo, self.up = lbx[self.lower], ubx[self.upper]
 
     def __getattr__(self, name):  # the model's functions, patterns and direct solver
         return getattr(self.model, name)
 
     def _slacks(self, x):
-        return x[self.lower] - self.lbx[self.lower], self.ubx[self.upper] - x[self.upper]
+        return x[self.lower] - self.lo, self.up - x[self.upper]
 
-    def barrier(self, x) -> float:
-        """mu times the barrier at x (+inf on or beyond a bound)."""
-        sl, su = self._slacks(x)
+    def _barrier(self, sl, su) -> float:
         if (sl <= 0.0).any() or (su <= 0.0).any():
             return np.inf
         return -self.mu * float(np.log(sl).sum() + np.log(su).sum())
 
-    def barrier_gradient(self, x) -> np.ndarray:
-        sl, su = self._slacks(x)
-        grad = np.zeros(self.model.n)
-        with np.errstate(divide="ignore"):
-            grad[self.lower] -= self.mu / sl
-            grad[self.upper] += self.mu / su
-        return grad
+    def barrier(self, x) -> float:
+        """mu times the barrier at x (+inf on or beyond a bound)."""
+        return self._barrier(*self._slacks(x))
 
     def fg(self, x):
         f, g = self.model.fg(x)
@@ -80,7 +72,12 @@ class BarrierModel:
 
     def all(self, x):
         f, gf, g, jnz = self.model.all(x)
-        return f + self.barrier(x), np.asarray(gf).ravel() + self.barrier_gradient(x), g, jnz
+        sl, su = self._slacks(x)
+        grad = np.zeros(self.model.n)
+        with np.errstate(divide="ignore"):
+            grad[self.lower] -= self.mu / sl
+            grad[self.upper] += self.mu / su
+        return f + self._barrier(sl, su), np.asarray(gf).ravel() + grad, g, jnz
 
     def hess(self, x, lam_g):
         hnz = np.array(self.model.hess(x, lam_g), dtype=float)
@@ -92,23 +89,16 @@ class BarrierModel:
         hnz[self.model.h_diagonal] += curvature
         return hnz
 
-    def bound_multipliers(self, x) -> np.ndarray:
-        """The bound multipliers the barrier stands for (CasADi's sign: negative at a lower
-        bound), mu / slack."""
-        return self.barrier_gradient(x)
-
 
 def phase_options(opts, mu: float, max_iter: int):
     """The options of the SQP solve of one barrier problem: its stopping test (barrier KKT
     error <= barrier_tol_factor x mu, at most ``max_iter`` iterations)."""
-    bo = opts.barrier
-    tol = bo.barrier_tol_factor * mu
-    term = dataclasses.replace(
-        opts.termination, tol=max(tol, opts.termination.tol), max_iter=max_iter,
-        constr_viol_tol=max(tol, opts.termination.constr_viol_tol),
-        dual_inf_tol=max(tol, opts.termination.dual_inf_tol),
-        compl_inf_tol=max(tol, opts.termination.compl_inf_tol), acceptable_iter=0)
-    return dataclasses.replace(opts, termination=term)
+    tol = opts.barrier.barrier_tol_factor * mu
+    term = opts.termination
+    return opts.replace(tol=max(tol, term.tol), max_iter=max_iter,
+                        constr_viol_tol=max(tol, term.constr_viol_tol),
+                        dual_inf_tol=max(tol, term.dual_inf_tol),
+                        compl_inf_tol=max(tol, term.compl_inf_tol), acceptable_iter=0)
 
 
 def interior_point(x: np.ndarray, lbx: np.ndarray, ubx: np.ndarray, push: float = 1e-2):
