@@ -344,3 +344,62 @@ def test_direct_active_set_damps_a_step_that_hits_most_bounds():
     assert "damped restarts 2" in info and delta == pytest.approx(1e-2)
     _assert_box_qp_optimal(H + delta * np.eye(n), g, res.d)
     assert kkt.n_fact <= 6
+
+
+def test_direct_solve_damps_a_stalled_refinement(monkeypatch):
+    """When iterative refinement stalls above the stationarity tolerance on a right active
+    set (simulated: the solve perturbed while delta < 1e-4), the same active set is solved
+    again with delta x100 (at least 1e-4); the answer is the exact solution of the QP with
+    H + delta I. Without damped restarts the solve gives up ("residual")."""
+    from backends.sqp.kkt import DirectKKT
+
+    n = 6
+    rng = np.random.default_rng(5)
+    A = rng.normal(size=(n, n))
+    H = A @ A.T + 0.1 * np.eye(n)
+    g = 0.01 * rng.normal(size=n)  # an interior optimum: no bound active
+    refined = DirectKKT._refined_solve
+
+    def stalled(self, Kx, lu, rhs, eps, row_on, refine, tol):
+        z = refined(self, Kx, lu, rhs, eps, row_on, refine, tol)
+        delta = Kx[self.pos_diag[0]] - H[0, 0]
+        return z + (1e-6 if delta < 5e-5 else 0.0)
+
+    monkeypatch.setattr(DirectKKT, "_refined_solve", stalled)
+    no_bounds = (np.array([-np.inf]), np.array([np.inf]))
+    for restarts, expect in ((0, False), (2, True)):
+        kkt, hnz, jnz = _box_qp_kkt(H, 1e-9)
+        kkt.damped_restarts = restarts
+        res, delta, info = kkt.solve(hnz, False, g, jnz, *no_bounds, -np.ones(n), np.ones(n),
+                                     np.zeros(n, np.int8), np.zeros(1, np.int8))
+        if not expect:
+            assert res is None and info.startswith("residual"), info
+            continue
+        assert res is not None, info
+        assert delta == pytest.approx(1e-4) and "damped restarts 1" in info
+        np.testing.assert_allclose((H + delta * np.eye(n)) @ res.d + g, 0.0, atol=1e-12)
+
+
+def test_qp_iteration_limit_retried_cold(monkeypatch):
+    """A QP stopped by OSQP's iteration limit is retried with 10x the iterations from x = y
+    = 0 and OSQP's first rho, not from the stalled iterate."""
+    from backends.sqp.qp import OsqpQP
+
+    calls, resets = [], []
+    solve, reset = OsqpQP.solve, OsqpQP.reset_rho
+
+    def recording_solve(self, Px, jnz, q, lo_g, up_g, lo_x, up_x, nu, ws_x, ws_y, upd):
+        res, v, y = solve(self, Px, jnz, q, lo_g, up_g, lo_x, up_x, nu, ws_x, ws_y, upd)
+        calls.append((upd.get("max_iter"), ws_x, ws_y, res.status))
+        return res, v, y
+
+    monkeypatch.setattr(OsqpQP, "solve", recording_solve)
+    monkeypatch.setattr(OsqpQP, "reset_rho", lambda self: (resets.append(1), reset(self)))
+    res = get_backend("sqp-osqp", qp_max_iter=2, direct_qp=False).solve(P.hs035().nlp)
+    retries = [i for i, c in enumerate(calls) if c[0] == 20]
+    assert retries and resets, calls[:3]
+    first = retries[0]
+    assert "maximum iter" in calls[first - 1][3]
+    _, ws_x, ws_y, _ = calls[first]
+    assert not np.any(ws_x) and not np.any(ws_y)
+    assert res.status is not Status.INFEASIBLE

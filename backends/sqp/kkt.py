@@ -201,7 +201,9 @@ class DirectKKT:
         than ``blowup_fraction`` of the variables, the solve restarts from the initial
         active set with delta x10 (at least 1e-3), up to ``damped_restarts`` times: the
         answer is then the exact solution of the QP with H + delta I, a proximal
-        (Levenberg-Marquardt) damping of the step as in the inertia correction."""
+        (Levenberg-Marquardt) damping of the step as in the inertia correction.  The same
+        damping, on the same active set, answers a refinement that stalls above the
+        stationarity tolerance (a nearly singular K)."""
         n = self.n
         J = self._jacobian(jnz)
         bounds = _Bounds(lo_g, up_g, lo_x, up_x)
@@ -258,6 +260,13 @@ class DirectKKT:
                     f"changes {n_changes}" + (f" damped restarts {restarts}" if restarts else ""))
             if n_changes == 0:
                 if stat > dtol or feas > ftol:
+                    if restarts < self.damped_restarts:
+                        # refinement stalled on a nearly singular K: the same active set
+                        # with delta x100 (at least 1e-4), a better conditioned K
+                        restarts += 1
+                        delta = max(100.0 * delta, 1e-4)
+                        budget += 1
+                        continue
                     return None, delta, "residual " + info
                 ymax = max(float(np.abs(y_g).max(initial=0.0)),
                            float(np.abs(y_x).max(initial=0.0)))

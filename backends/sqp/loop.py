@@ -226,13 +226,22 @@ class SqpLoop:
 
     def _retry(self, sub: Subproblem, qplog: QPLog, out: QPOutcome) -> None:
         """A QP stopped by OSQP's iteration limit or inaccurate: once more with 10x the
-        iterations, warm-started; an inaccurate answer is kept if the retry is worse."""
+        iterations; an inaccurate answer is kept if the retry is worse.  The retry of an
+        inaccurate answer starts from it; after the iteration limit it starts cold (x = y =
+        0, rho reset): ADMM had stalled from where it started (measured on F1's wrong start
+        1, SQP iteration 249: from its warm start 44,000 iterations did not solve the QP, cold
+        12,000 did)."""
         qres = out.qres
         if qres.ok or not ("maximum iter" in qres.status or qres.status == "solved inaccurate"):
             return
         upd2 = dict(sub.upd, max_iter=10 * self.opts.qp.qp_max_iter)
         prev = qres, out.v, out.y
-        qres, v, y = self._plain_qp(sub, qplog, "retry", out.v, out.y, upd2)
+        if "maximum iter" in qres.status:
+            self.qp.reset_rho()
+            ws_x, ws_y = np.zeros(self.model.n), np.zeros(self.qp.nrows)
+        else:
+            ws_x, ws_y = out.v, out.y
+        qres, v, y = self._plain_qp(sub, qplog, "retry", ws_x, ws_y, upd2)
         if not qres.ok and prev[0].status == "solved inaccurate" and \
                 qres.status not in ("solved inaccurate",):
             qres, v, y = prev
