@@ -86,8 +86,8 @@ def test_default_formulation_recovers_gains_from_a_wrong_start(ipopt_identificat
 def test_sqp_osqp_recovers_gains_from_the_same_wrong_start(ipopt_identification):
     """The same identification with every stage solved by sqp-osqp (its interior phase keeps
     the first iterates off the bounds; without it the gains were not recovered: RMS 0.75°,
-    Kp_hip +77 %): converged, recovered, RMS within 2 % of IPOPT's. Measured: RMS 0.443°
-    (IPOPT 0.4426°), 448 iterations, 94 s."""
+    Kp_hip +77 %): converged, recovered, RMS within 2 % of IPOPT's. Measured: RMS 0.4426°
+    (IPOPT 0.4426°), 503 iterations, 133 s."""
     trial, model, ipopt = ipopt_identification
     result = identify(trial, starts=1, seed=1, model=model, initial_gains=WRONG[:1],
                       backend="sqp-osqp")

@@ -40,11 +40,12 @@ QP at iterate x with multipliers lam (CasADi sign convention, L = f + lam_g'g + 
 * Interior first phase (:mod:`.barrier`, :class:`BarrierOptions`): from a start that
   violates the constraints, SQP solves of the log-barrier problems
   min f - mu sum(log(x - lbx) + log(ubx - x)) for mu = 0.1, 0.02, 0.0028 (IPOPT's mu
-  schedule), each to a barrier KKT error of 10 mu or 60 iterations, every step keeping 1 %
-  of the distance to each bound (fraction to the boundary); then the SQP proper.  The
-  barrier keeps the iterates off the bounds while they become feasible, as IPOPT's do: on
-  pinid's identification stages the SQP alone ends in other local minima than IPOPT (the
-  gains not recovered); with the phase, S1's first start recovers them.
+  schedule), each to a barrier KKT error of mu (IPOPT: 10 mu) or 60 iterations, every
+  step keeping 1 % of the distance to each bound (fraction to the boundary); then the SQP
+  proper.  The barrier keeps the iterates off the bounds while they become feasible, as
+  IPOPT's do: on pinid's identification stages the SQP alone ends in other local minima
+  than IPOPT (the gains not recovered); with the phase, S1's and F1's first starts
+  recover them.
   ``barrier_mu_init=0`` turns it off.
 * Termination (:mod:`.termination`): IPOPT-like scaled KKT error <= tol with
   constr_viol_tol, dual_inf_tol, compl_inf_tol is the only "converged" by default; an

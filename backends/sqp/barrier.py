@@ -11,7 +11,8 @@ fraction-to-the-boundary rule, Waechter & Biegler, Math. Program. 106, 2006, eq.
 trial point leaves the interior.  Each phase is an ordinary :class:`~backends.sqp.loop.
 SqpLoop` on a :class:`BarrierModel`, whose objective, gradient and Hessian carry the
 barrier; the phase ends at a barrier KKT error of ``barrier_tol_factor`` x mu (IPOPT's
-kappa_epsilon) or after ``barrier_phase_max_iter`` iterations.  The SQP proper starts from
+kappa_epsilon, 10 there; 1 here, measured on F1's first wrong start) or after
+``barrier_phase_max_iter`` iterations.  The SQP proper starts from
 the last phase's point.
 
 Measured from the same starts (the local minimum each solver ends in): pinid's fixed-gain

@@ -46,7 +46,9 @@ class TerminationOptions:
     constr_viol_tol: float = 1e-4  # max unscaled constraint/bound violation (NLP units)
     dual_inf_tol: float = 1.0  # max unscaled stationarity error |grad L|_inf
     compl_inf_tol: float = 1e-4  # max unscaled complementarity |lam * slack|
-    max_iter: int = 500  # SQP iterations (each accepted, rejected or restoration step)
+    max_iter: int = 3000  # SQP iterations (each accepted, rejected or restoration step);
+    # IPOPT's limit (with 500, F1's and S1's wrong starts 1 and 2 ended at the limit in
+    # the slow last stage of the identification, KKT error 1e-6 to 1e-4)
     acceptable_tol: float = 1e-6  # scaled KKT error of the "acceptable" level
     acceptable_iter: int = 0  # acceptable iterations in a row that stop as "converged"
     # (0: never; a solve then converges only at tol, as its status says)
@@ -241,7 +243,10 @@ class BarrierOptions:
     barrier_mu_final: float = 1e-3  # the interior phase ends once mu falls below this
     barrier_mu_factor: float = 0.2  # mu <- min(factor mu, mu ** power) (IPOPT's kappa_mu)
     barrier_mu_power: float = 1.5  # (IPOPT's theta_mu)
-    barrier_tol_factor: float = 10.0  # a phase ends at barrier KKT error <= this x mu
+    barrier_tol_factor: float = 1.0  # a phase ends at barrier KKT error <= this x mu
+    # (IPOPT's kappa_eps is 10; with 10, F1's first wrong start ended its fixed-gain stage
+    # at f 13.607 and the identification in another minimum, RMS 0.577 deg, Kp_hip
+    # +142 %; with 1: f 13.184 and recovered, RMS 0.449 deg)
     barrier_phase_max_iter: int = 60  # SQP iterations per barrier problem at most (30: S1's
     # start 0 ends in another minimum, Kd_hip +415 %; 60: recovered)
     barrier_infeasible_start_only: bool = True  # skip the phase from a start that meets
