@@ -232,11 +232,12 @@ class SqpLoop:
         1, SQP iteration 249: from its warm start 44,000 iterations did not solve the QP, cold
         12,000 did)."""
         qres = out.qres
-        if qres.ok or not ("maximum iter" in qres.status or qres.status == "solved inaccurate"):
+        stalled = "maximum iter" in qres.status
+        if qres.ok or not (stalled or qres.status == "solved inaccurate"):
             return
         upd2 = dict(sub.upd, max_iter=10 * self.opts.qp.qp_max_iter)
         prev = qres, out.v, out.y
-        if "maximum iter" in qres.status:
+        if stalled:
             self.qp.reset_rho()
             ws_x, ws_y = np.zeros(self.model.n), np.zeros(self.qp.nrows)
         else:

@@ -116,10 +116,10 @@ class OsqpQP:
                 self.cur.update(changed)
 
     def reset_rho(self) -> None:
-        """Back to the first ADMM step size (``rho`` of the settings, OSQP's 0.1 by default),
+        """Back to the ADMM step size of the setup (OSQP keeps it in its settings),
         forgetting what adaptive rho learnt on earlier QPs."""
         if self.solver is not None:
-            self.solver.update_settings(rho=float(self.settings.get("rho", 0.1)))
+            self.solver.update_settings(rho=self.solver.settings.rho)
 
     def solve(self, Px, jnz, q, lo_g, up_g, lo_x, up_x, nu, ws_x, ws_y, osqp_updates):
         """Solve the QP with bounds lo <= J d <= up (rows) and lo_x <= d <= up_x; warm
