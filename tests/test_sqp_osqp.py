@@ -403,3 +403,83 @@ def test_qp_iteration_limit_retried_cold(monkeypatch):
     _, ws_x, ws_y, _ = calls[first]
     assert not np.any(ws_x) and not np.any(ws_y)
     assert res.status is not Status.INFEASIBLE
+
+
+def test_schur_update_solves_and_counts_inertia_as_a_factorisation():
+    """_SchurSolve: K0 (a regularised KKT matrix, factorised by QDLDL) with the rows and
+    columns of a few indices replaced; its solves match a dense solve of K1 and its
+    inertia test agrees with K1's eigenvalues, including changes that make K1 indefinite
+    in the wrong way."""
+    import qdldl
+    import scipy.sparse as sp
+
+    from backends.sqp.kkt import _SchurSolve
+
+    rng = np.random.default_rng(11)
+    agree = {True: 0, False: 0}
+    for _ in range(60):
+        n, m = 12, 5
+        A = rng.normal(size=(n, n))
+        H = A @ A.T / n + 0.5 * np.eye(n)
+        J = rng.normal(size=(m, n))
+        K0 = np.block([[H, J.T], [J, -1e-2 * np.eye(m)]])
+        lu = qdldl.Solver(sp.csc_matrix(np.triu(K0)), upper=True)
+        c = int(rng.integers(1, 5))
+        C = np.sort(rng.choice(n + m, size=c, replace=False))
+        K1 = K0.copy()
+        R = rng.normal(size=(n + m, c)) * (rng.random((n + m, c)) < 0.5)
+        R[C, :] = 0.5 * (R[C, :] + R[C, :].T)
+        # rows/columns C: new values (a diagonal of either sign, so some K1 lose the inertia)
+        R[C, np.arange(c)] = rng.choice([-1.0, 1.0], size=c) * rng.uniform(0.1, 3.0, size=c)
+        K1[:, C] = R
+        K1[C, :] = R.T
+        columns = []
+        for i in C:
+            col = K1[:, i].copy()
+            col[i] = 0.0
+            e = np.zeros(n + m)
+            e[i] = 1.0
+            columns.append((lu.solve(e), col, lu.solve(col) if np.any(col) else None))
+        schur = _SchurSolve(lu, C, columns, K1[np.ix_(C, C)])
+        lam = np.linalg.eigvalsh(K1)
+        right = bool(np.count_nonzero(lam > 0) == n and np.count_nonzero(lam < 0) == m)
+        if schur.inertia is None:
+            assert np.abs(lam).min() < 1e-3  # (only a nearly singular K1 is left in doubt)
+            continue
+        assert schur.inertia == right
+        agree[right] += 1
+        r = rng.normal(size=n + m)
+        np.testing.assert_allclose(schur.solve(r), np.linalg.solve(K1, r),
+                                   rtol=1e-8, atol=1e-8 * np.abs(np.linalg.solve(K1, r)).max())
+    assert agree[True] >= 10 and agree[False] >= 10  # (both answers were tested)
+
+
+def test_direct_solve_with_schur_updates_matches_refactorising():
+    """DirectKKT.solve with Schur-complement updates of its active-set corrections: the
+    same answers as refactorising every correction, on the box QPs of the cycling test,
+    with fewer factorisations."""
+    no_bounds = (np.array([-np.inf]), np.array([np.inf]))
+    counts = {}
+    answers = {}
+    for cap in (0, 16):
+        rng = np.random.default_rng(0)
+        facts = updates = 0
+        answers[cap] = []
+        for _ in range(150):
+            n = int(rng.integers(8, 20))
+            A = rng.normal(size=(n, n))
+            H, g = A @ A.T + 0.05 * np.eye(n), 3.0 * rng.normal(size=n)
+            kkt, hnz, jnz = _box_qp_kkt(H, 1e-12)
+            kkt.update_max_solves = cap
+            res, _, info = kkt.solve(hnz, False, g, jnz, *no_bounds, -np.ones(n), np.ones(n),
+                                     np.zeros(n, np.int8), np.zeros(1, np.int8), max_tries=30)
+            assert res is not None, info
+            _assert_box_qp_optimal(H, g, res.d)
+            answers[cap].append(res.d)
+            facts += kkt.n_fact
+            updates += kkt.n_update
+        counts[cap] = (facts, updates)
+    for a, b in zip(answers[0], answers[16], strict=True):
+        np.testing.assert_allclose(a, b, atol=1e-9)
+    assert counts[0][1] == 0 and counts[16][1] > 100
+    assert counts[16][0] < 0.6 * counts[0][0], counts

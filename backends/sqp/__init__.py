@@ -24,7 +24,10 @@ QP at iterate x with multipliers lam (CasADi sign convention, L = f + lam_g'g + 
   as above.  Its active set is corrected by primal-dual active-set steps (Hintermueller,
   Ito & Kunisch 2003), one change at a time (Murty's least-index rule) once they cycle;
   a step that hits more than 5 % of the bounds at once restarts with delta x10
-  (``direct_damped_restarts``).
+  (``direct_damped_restarts``).  A corrected active set a few indices from the last
+  factorised one is solved through that factorisation and a small Schur complement, its
+  inertia by Haynsworth's additivity (Bartlett & Biegler's QPSchur, 2006;
+  ``direct_update_max_solves``).
 * Globalisation (:mod:`.globalisation`): the filter line search of Waechter & Biegler
   (2005, 2006) on (||viol(g)||_1, f), with the violation kept below max(1, its value at
   x0) and a second-order correction; the l1 merit line search (Byrd-Nocedal-Waltz penalty

@@ -20,7 +20,9 @@ class DirectKKT:
     the KKT matrix (QDLDL, fixed order, no pivoting, iterative refinement); an
     acceleration of the OSQP path, used only when its answer passes the QP's own KKT test
     (stationarity, feasibility of every bound and inequality, multiplier signs) and the
-    inertia (signs of the pivots) shows the reduced Hessian positive definite.
+    inertia (signs of the pivots) shows the reduced Hessian positive definite.  An active
+    set a few indices away from the last factorised one is solved through that
+    factorisation and a small Schur complement instead of a new one (:class:`_SchurSolve`).
 
         [ H + delta I   J_a' ] [ d ]   [ -grad f ]
         [ J_a        -eps I  ] [ y ] = [  b_a    ]
@@ -75,8 +77,11 @@ class DirectKKT:
         self.delta_last = 0.0
         self.delta_min = 1e-20  # smallest delta tried (the SQP sets its option)
         self.damped_restarts = 2  # (ditto)
+        self.update_max_solves = 16  # (ditto; 0: always factorise)
         self.n_fact = 0
+        self.n_update = 0  # active sets solved through a Schur complement
         self._key = None
+        self._base = None  # the factorised K's hnz, jnz, delta, eps, elim, row_on, ...
 
     def _factor(self, Kx):
         """LDL' of the symmetric K without pivoting (QDLDL, approximate-minimum-degree order
@@ -84,6 +89,7 @@ class DirectKKT:
         D give the inertia (Sylvester).  Returns (solver with .solve, inertia ok)."""
         N = self.n + self.m
         self._key = None  # the factorisation any cached key refers to is overwritten
+        self._base = None
         Ku = sp.csc_matrix((Kx[self.upper], self.up_indices, self.up_indptr), shape=(N, N))
         self.n_fact += 1
         try:
@@ -144,7 +150,11 @@ class DirectKKT:
             if c is not None and c[0] is hnz and c[1] is jnz and c[2] == key:
                 return c[3], c[4], delta  # factorised already (SOC)
             Kx = self._matrix(hnz, gn, jnz, delta, eps, elim, row_on)
-            lu, good = self._factor(Kx)
+            lu, good = self._updated(Kx, hnz, jnz, delta, eps, elim, row_on)
+            if lu is None:
+                lu, good = self._factor(Kx)
+                if good:  # (the last items: columns and solves spent, see _updated)
+                    self._base = [hnz, jnz, delta, eps, elim.copy(), row_on.copy(), {}, 0]
             self._key = (hnz, jnz, key, Kx, lu) if good else None
             if good:
                 return Kx, lu, delta
@@ -156,6 +166,48 @@ class DirectKKT:
                 break
         return None, None, delta
 
+    def _updated(self, Kx, hnz, jnz, delta, eps, elim, row_on):
+        """K (values Kx) through the last factorisation when K differs from it only in the
+        rows and columns of a few variables (bound made active or inactive) and rows (made
+        active or inactive), with the same Hessian, Jacobian, delta and eps.  Returns
+        (solver, inertia ok), or (None, False) when a factorisation is cheaper (more than
+        ``update_max_solves`` solves with the factorisation since it was made) or the
+        inertia is in doubt."""
+        base = self._base
+        if (base is None or self.update_max_solves <= 0 or base[0] is not hnz
+                or base[1] is not jnz or base[2] != delta or base[3] != eps):
+            return None, False
+        changed = np.concatenate([np.flatnonzero(elim != base[4]),
+                                  self.n + np.flatnonzero(row_on != base[5])])
+        if changed.size == 0 or changed.size > self.update_max_solves:
+            return None, False
+        N = self.n + self.m
+        K = sp.csc_matrix((Kx, self.indices, self.indptr), shape=(N, N))
+        # per changed index, kept while the factorisation lives: K0^-1 e_i, the index's new
+        # column (its own row zeroed), K0^-1 of that column (None: the column is zero)
+        cache = base[6]
+        if not set(changed.tolist()).issuperset(cache):
+            cache.clear()  # an index changed back: the columns hold its changed state
+        new = [i for i in changed.tolist() if i not in cache]
+        cols = K[:, new].toarray()
+        cols[new, np.arange(len(new))] = 0.0
+        coupled = np.abs(cols).max(axis=0, initial=0.0) > 0.0
+        solves = len(new) + int(coupled.sum())
+        if base[7] + solves > self.update_max_solves:
+            return None, False
+        base[7] += solves
+        for k, i in enumerate(new):
+            e = np.zeros(N)
+            e[i] = 1.0
+            col = cols[:, k].copy()
+            cache[i] = (self.ldl.solve(e), col, self.ldl.solve(col) if coupled[k] else None)
+        schur = _SchurSolve(self.ldl, changed, [cache[i] for i in changed.tolist()],
+                            K[changed, :][:, changed].toarray())
+        if schur.inertia is None:
+            return None, False
+        self.n_update += 1
+        return schur, schur.inertia
+
     def _jacobian(self, jnz) -> sp.csc_matrix:
         """J (m x n) from its values in the model's pattern."""
         return sp.csc_matrix((jnz, self.model.J_indices, self.model.J_indptr),
@@ -164,12 +216,12 @@ class DirectKKT:
     def _refined_solve(self, Kx, lu, rhs, eps, row_on, refine, tol):
         """K z = rhs with the eps-free K by iterative refinement on the LDL' of K."""
         n, m = self.n, self.m
-        K0 = sp.csc_matrix((Kx, self.indices, self.indptr), shape=(n + m, n + m))
-        K0 = K0 + sp.diags(np.concatenate([np.zeros(n), np.where(row_on, eps, 0.0)]))
+        K = sp.csc_matrix((Kx, self.indices, self.indptr), shape=(n + m, n + m))
+        eps_rows = np.concatenate([np.zeros(n), np.where(row_on, eps, 0.0)])
         z = lu.solve(rhs)
         best, best_z, stalls = np.inf, z, 0
         for _ in range(refine):  # (solves are cheap next to the factorisation)
-            res = rhs - K0 @ z
+            res = rhs - K @ z - eps_rows * z  # (K + eps on the active rows is eps-free)
             rn = float(np.abs(res).max(initial=0.0))
             if not np.isfinite(rn):
                 break
@@ -339,6 +391,59 @@ class DirectKKT:
                                 slack=b - jd, act_x=act_x.copy()), info
             _apply_corrections(act_x, act_g, changes)
         return None, "active set " + info
+
+
+class _SchurSolve:
+    """Solves with K1, a symmetric K0 whose rows and columns C (c indices) changed, through
+    K0's factorisation: the bordered system
+
+        [ K0   U ] [ z ]   [ r with r_C = 0 ]        U = [E_C, B],  B = K1[:, C], rows C = 0
+        [ U'   D ] [ u ] = [ 0 ; r_C        ],       D = [[0, 0], [0, K1[C, C]]]
+
+    has z_C = 0 and (z without C, u's second half) solves K1 (the Schur-complement update of
+    active-set QP codes: Gill, Murray, Saunders & Wright, 1990; Bartlett & Biegler's QPSchur,
+    Optim. Eng. 7, 2006).  By Haynsworth's inertia additivity K1 has K0's inertia exactly
+    when S = D - U' K0^-1 U has c positive and c negative eigenvalues.  ``inertia``: that
+    test's answer, None when S has an eigenvalue too small to trust its sign.
+
+    ``columns``: per index of C, (K0^-1 e_i, K1[:, i] with row i zeroed, K0^-1 of it or
+    None when it is zero)."""
+
+    def __init__(self, lu0, C: np.ndarray, columns, K1_cc: np.ndarray):
+        self.lu0, self.C = lu0, C
+        c = C.size
+        YE = np.column_stack([yE for yE, _, _ in columns])
+        B = np.column_stack([col for _, col, _ in columns])
+        YB = np.column_stack([np.zeros_like(yE) if yB is None else yB
+                              for yE, _, yB in columns])
+        # B's rows C zeroed: K0^-1 B = K0^-1 B_full - K0^-1 E_C B_full[C, :]
+        BC = B[C, :].copy()
+        B[C, :] = 0.0
+        YB -= YE @ BC
+        U = np.hstack([np.zeros_like(B), B])
+        U[C, np.arange(c)] = 1.0
+        Y = np.hstack([YE, YB])
+        S = -(U.T @ Y)
+        S[c:, c:] += K1_cc
+        S = 0.5 * (S + S.T)
+        lam, Q = np.linalg.eigh(S)
+        self.inertia = None
+        if np.abs(lam).min() <= 1e-8 * np.abs(lam).max():
+            return
+        self.U, self.Y, self.lam, self.Q = U, Y, lam, Q
+        self.inertia = bool(np.count_nonzero(lam > 0) == c)
+
+    def solve(self, r: np.ndarray) -> np.ndarray:
+        C, c = self.C, self.C.size
+        r0 = r.copy()
+        r0[C] = 0.0
+        z = self.lu0.solve(r0)
+        rs = -(self.U.T @ z)
+        rs[c:] += r[C]
+        u = self.Q @ ((self.Q.T @ rs) / self.lam)
+        z -= self.Y @ u
+        z[C] = u[c:]
+        return z
 
 
 class _Bounds:

@@ -112,6 +112,8 @@ class SqpLoop:
             self.kkt.delta_last = 0.0  # each solve starts afresh (repeatable)
             self.kkt.delta_min = opts.qp.direct_delta_min
             self.kkt.damped_restarts = opts.qp.direct_damped_restarts
+            self.kkt.update_max_solves = opts.qp.direct_update_max_solves
+            self.update0 = self.kkt.n_update
             self.fact0 = self.kkt.n_fact
         self.composite = CompositeStep(opts, model, self.bounded, self.kkt, self.prof)
         if previous is not None:
@@ -443,6 +445,7 @@ class SqpLoop:
         wall = time.perf_counter() - self.t0
         if self.kkt is not None:
             prof["direct_factorisations"] = self.kkt.n_fact - self.fact0
+            prof["direct_updates"] = self.kkt.n_update - self.update0
         viol = max(bound_violation(p.g, nlp.lbg, nlp.ubg), bound_violation(p.x, nlp.lbx, nlp.ubx))
         prof["total"] = wall
         if self.opts.verbose:

@@ -178,8 +178,10 @@ class QPOptions:
     QDLDL (an unpivoted LDL', its order and symbolic factorisation computed once) and
     corrects the guessed active set up to ``direct_max_tries`` times (twice that once the
     corrections cycle and go one change at a time; ``direct_damped_restarts`` restarts with
-    delta x10 after a correction that adds more than 5 % of the variables); the composite
-    step's relaxed QP and, for all-equality NLPs, its normal step go there too.
+    delta x10 after a correction that adds more than 5 % of the variables); a corrected
+    active set that ``direct_update_max_solves`` solves with the last factorisation can
+    reach is solved through a Schur complement instead of a new factorisation.  The
+    composite step's relaxed QP and, for all-equality NLPs, its normal step go there too.
     """
 
     qp_eps_max: float = 1e-3  # loosest OSQP eps_abs/eps_rel (far from the solution)
@@ -199,9 +201,17 @@ class QPOptions:
     direct_inequalities: bool = True  # the direct solve also for NLPs with inequality rows
     direct_damped_restarts: int = 2  # restarts with delta x10 when an active-set correction
     # adds more than 5 % of the variables at once (DirectKKT.solve)
+    direct_update_max_solves: int = 16  # an active set this few solves with the last
+    # factorisation away (one per changed bound or row, two if it couples, counted since
+    # the factorisation) is solved through a Schur complement instead of a new
+    # factorisation (16: 325 factorisations and 252 updates where 0 took 576, the 10-s
+    # default identification); 0: always factorise
 
     def __post_init__(self):
         _coerce(self)
+        if self.direct_update_max_solves < 0:
+            raise ValueError("direct_update_max_solves must be >= 0 (0: no Schur-complement "
+                             f"updates), got {self.direct_update_max_solves}")
         object.__setattr__(self, "osqp", MappingProxyType(dict(self.osqp or {})))
 
     def __reduce__(self):  # (a mappingproxy does not pickle; backends go to workers)
