@@ -82,6 +82,7 @@ class DirectKKT:
         self.n_update = 0  # active sets solved through a Schur complement
         self._key = None
         self._base = None  # the factorised K's hnz, jnz, delta, eps, elim, row_on, ...
+        self._sym = {}  # per Hessian kind (gn): H's full CSC pattern, its upper-value sources
 
     def _factor(self, Kx):
         """LDL' of the symmetric K without pivoting (QDLDL, approximate-minimum-degree order
@@ -124,13 +125,18 @@ class DirectKKT:
         val = np.concatenate([hv, hv[hoff], dg, jv, jv])
         return np.bincount(pos, weights=val, minlength=self.nnz)
 
-    def hmul(self, hnz, gn, v):
-        """(H v) with H given by its upper-triangle values."""
-        hr, hc, hv, *_ = self._hessian(hnz, gn)
-        out = np.bincount(hr, weights=hv * v[hc], minlength=self.n)
-        off = hr != hc
-        out += np.bincount(hc[off], weights=hv[off] * v[hr[off]], minlength=self.n)
-        return out
+    def hessian(self, hnz, gn) -> sp.csc_matrix:
+        """H (n x n, both triangles) from its upper-triangle values."""
+        if gn not in self._sym:
+            hr, hc, *_ = self._hessian(hnz, gn)
+            off = hr != hc
+            indptr, indices, pos = union_pattern([hr, hc[off]], [hc, hr[off]], self.n)
+            src = np.empty(indices.size, dtype=np.int64)
+            src[pos(hr, hc)] = np.arange(hr.size)
+            src[pos(hc[off], hr[off])] = np.flatnonzero(off)
+            self._sym[gn] = (indptr, indices, src)
+        indptr, indices, src = self._sym[gn]
+        return sp.csc_matrix((hnz[src], indices, indptr), shape=(self.n, self.n))
 
     def _factor_corrected(self, hnz, gn, jnz, delta, eps, elim, row_on,
                           max_delta_trials, delta_max):
@@ -258,6 +264,7 @@ class DirectKKT:
         stationarity tolerance (a nearly singular K)."""
         n = self.n
         J = self._jacobian(jnz)
+        H = self.hessian(hnz, gn)
         bounds = _Bounds(lo_g, up_g, lo_x, up_x)
         act_x, act_g = bounds.initial_active_set(act_x, act_g)
         act_x0, act_g0 = act_x.copy(), act_g.copy()
@@ -287,18 +294,18 @@ class DirectKKT:
             if delta > 0:
                 self.delta_last = delta
             # ---- right-hand side and solve with iterative refinement (eps -> 0)
-            rx = -gf - (self.hmul(hnz, gn, t) + delta * t)
+            rx = -gf - (H @ t + delta * t)
             rx[elim] = t[elim]
             rg = b - J @ t
             rg[~row_on] = 0.0
             z = self._refined_solve(Kx, lu, np.concatenate([rx, rg]), eps, row_on, refine,
-                                    1e-2 * rtol * min(gscale, bscale))
+                                    1e-1 * rtol * min(gscale, bscale))
             d = z[:n]
             y_g = np.where(row_on, z[n:], 0.0)
             if not np.isfinite(z).all():
                 return None, delta, "nan"
             # ---- the QP's KKT conditions (un-eliminated, no eps)
-            grad = gf + self.hmul(hnz, gn, d) + delta * d + J.T @ y_g
+            grad = gf + H @ d + delta * d + J.T @ y_g
             y_x = np.where(elim, -grad, 0.0)
             stat = float(np.abs(grad[~elim]).max(initial=0.0))
             ftol, dtol = rtol * bscale * 10, rtol * gscale * 10
