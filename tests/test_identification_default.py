@@ -87,7 +87,7 @@ def test_sqp_osqp_recovers_gains_from_the_same_wrong_start(ipopt_identification)
     """The same identification with every stage solved by sqp-osqp (its interior phase keeps
     the first iterates off the bounds; without it the gains were not recovered: RMS 0.75°,
     Kp_hip +77 %): converged, recovered, RMS within 2 % of IPOPT's. Measured: RMS 0.4426°
-    (IPOPT 0.4426°), 503 iterations, 133 s."""
+    (IPOPT 0.4426°), 512 iterations, 121 s (another start beside it)."""
     trial, model, ipopt = ipopt_identification
     result = identify(trial, starts=1, seed=1, model=model, initial_gains=WRONG[:1],
                       backend="sqp-osqp")
