@@ -147,15 +147,18 @@ def print_table(rows):
         keys = ["build", "eval", "hess", "convexify", "direct", "qp", "line_search", "kkt",
                 "total"]
         print(f"{'problem':12s} {'N':>5s} " + " ".join(f"{k:>11s}" for k in keys)
-              + f" {'qp_iters':>9s} {'direct':>7s} {'fallbk':>7s}")
+              + f" {'qp_iters':>9s} {'direct':>7s} {'fallbk':>7s} {'facts':>7s} {'updates':>7s}")
         for r in prof_rows:
             p = r["profile"]
             print(f"{r['problem'][:12]:12s} {r['size']:5d} "
                   + " ".join(f"{p.get(k, 0.0):11.4f}" for k in keys)
                   + f" {p.get('qp_iters', 0):9d} {p.get('direct_steps', 0):7d}"
-                  f" {p.get('direct_fallbacks', 0):7d}")
+                  f" {p.get('direct_fallbacks', 0):7d} {p.get('direct_factorisations', 0):7d}"
+                  f" {p.get('direct_updates', 0):7d}")
         print("(build: CasADi functions and patterns, in the first solve; direct: KKT solves "
-              "of the equality QP, 'direct' steps taken, 'fallbk' handed to OSQP)")
+              "of the equality QP, 'direct' steps taken, 'fallbk' handed to OSQP; facts / "
+              "updates: KKT factorisations / active-set corrections solved through a Schur "
+              "complement instead)")
 
 
 def main(argv=None):
