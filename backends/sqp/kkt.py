@@ -4,6 +4,7 @@ OSQP path), and the least-squares normal step of an equality-constrained NLP."""
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass, field
 
 import numpy as np
 import qdldl
@@ -81,7 +82,7 @@ class DirectKKT:
         self.n_fact = 0
         self.n_update = 0  # active sets solved through a Schur complement
         self._key = None
-        self._base = None  # the factorised K's hnz, jnz, delta, eps, elim, row_on, ...
+        self._base: _Factorised | None = None  # the K the solver holds, for updates
         self._sym = {}  # per Hessian kind (gn): H's full CSC pattern, its upper-value sources
 
     def _factor(self, Kx):
@@ -159,8 +160,8 @@ class DirectKKT:
             lu, good = self._updated(Kx, hnz, jnz, delta, eps, elim, row_on)
             if lu is None:
                 lu, good = self._factor(Kx)
-                if good:  # (the last items: columns and solves spent, see _updated)
-                    self._base = [hnz, jnz, delta, eps, elim.copy(), row_on.copy(), {}, 0]
+                if good:
+                    self._base = _Factorised(hnz, jnz, delta, eps, elim.copy(), row_on.copy())
             self._key = (hnz, jnz, key, Kx, lu) if good else None
             if good:
                 return Kx, lu, delta
@@ -180,18 +181,16 @@ class DirectKKT:
         ``update_max_solves`` solves with the factorisation since it was made) or the
         inertia is in doubt."""
         base = self._base
-        if (base is None or self.update_max_solves <= 0 or base[0] is not hnz
-                or base[1] is not jnz or base[2] != delta or base[3] != eps):
+        if (base is None or self.update_max_solves <= 0 or base.hnz is not hnz
+                or base.jnz is not jnz or base.delta != delta or base.eps != eps):
             return None, False
-        changed = np.concatenate([np.flatnonzero(elim != base[4]),
-                                  self.n + np.flatnonzero(row_on != base[5])])
+        changed = np.concatenate([np.flatnonzero(elim != base.elim),
+                                  self.n + np.flatnonzero(row_on != base.row_on)])
         if changed.size == 0 or changed.size > self.update_max_solves:
             return None, False
         N = self.n + self.m
         K = sp.csc_matrix((Kx, self.indices, self.indptr), shape=(N, N))
-        # per changed index, kept while the factorisation lives: K0^-1 e_i, the index's new
-        # column (its own row zeroed), K0^-1 of that column (None: the column is zero)
-        cache = base[6]
+        cache = base.columns
         if not set(changed.tolist()).issuperset(cache):
             cache.clear()  # an index changed back: the columns hold its changed state
         new = [i for i in changed.tolist() if i not in cache]
@@ -199,9 +198,9 @@ class DirectKKT:
         cols[new, np.arange(len(new))] = 0.0
         coupled = np.abs(cols).max(axis=0, initial=0.0) > 0.0
         solves = len(new) + int(coupled.sum())
-        if base[7] + solves > self.update_max_solves:
+        if base.solves + solves > self.update_max_solves:
             return None, False
-        base[7] += solves
+        base.solves += solves
         for k, i in enumerate(new):
             e = np.zeros(N)
             e[i] = 1.0
@@ -398,6 +397,23 @@ class DirectKKT:
                                 slack=b - jd, act_x=act_x.copy()), info
             _apply_corrections(act_x, act_g, changes)
         return None, "active set " + info
+
+
+@dataclass
+class _Factorised:
+    """What the LDL' solver holds (its Hessian and Jacobian values, delta, eps, active set)
+    and, per changed index of the Schur-complement updates made from it, (K0^-1 e_i, the
+    index's new column with its own row zeroed, K0^-1 of that column or None when it is
+    zero); ``solves``: the solves with the factorisation they cost."""
+
+    hnz: np.ndarray
+    jnz: np.ndarray
+    delta: float
+    eps: float
+    elim: np.ndarray
+    row_on: np.ndarray
+    columns: dict = field(default_factory=dict)
+    solves: int = 0
 
 
 class _SchurSolve:
