@@ -12,12 +12,16 @@ Layout (all SI: s, m, m/s, rad)::
                   "l_hip_rad": [...], "l_knee_rad": [...], "l_ankle_rad": [...]},
       "events": {"r": {"heel_strike_s": [...], "toe_off_s": [...]},
                  "l": {"heel_strike_s": [...], "toe_off_s": [...]}},
-      "truth": {...}            # synthetic trials only: gains, noise, seed, clean motion
+      "truth": {...},           # synthetic trials only: gains, noise, seed, clean motion
+      "unmeasured": ["trunk"]   # optional: coordinates the data lack (their columns absent)
     }
 
 Angles follow :mod:`pinid.conventions` (hip flexion, knee flexion, ankle plantarflexion
 positive). ``pelvis_x_m`` is in the treadmill frame (the belt surface moves at −belt speed).
 Samples lie on a uniform grid (``pinid synth`` writes 50 Hz); each leg's events alternate.
+A coordinate the data lack (``"unmeasured"``; the trunk angle of a table of joint angles, say)
+has no column in the file. In memory its column holds :data:`UNMEASURED_FILL_RAD` (upright), a
+start for the solver only: the identification neither tracks it nor scores it.
 Loading refuses anything else with a :class:`~pinid.errors.TrialFormatError` naming the field
 (:func:`validate_trial_arrays`, :func:`check_trial_ranges`, :func:`trial_from_dict`).
 """
@@ -49,7 +53,12 @@ COORDINATE_COLUMNS: tuple[str, ...] = tuple(
 REQUIRED_COLUMNS: tuple[str, ...] = ("time_s", "belt_speed_mps", *COORDINATE_COLUMNS)
 EVENT_KINDS: tuple[str, ...] = ("heel_strike_s", "toe_off_s")
 TOP_LEVEL_FIELDS: tuple[str, ...] = ("format", "version", "name", "participant", "columns",
-                                     "events", "truth")
+                                     "events", "truth", "unmeasured")
+UNMEASURABLE: tuple[str, ...] = ("trunk",)
+"""Coordinates a trial may lack: the pelvis position is needed for the start and the leg
+angles are what the identification fits."""
+UNMEASURED_FILL_RAD = 0.0
+"""Value held in memory for an unmeasured angle (upright): the solver's start, never data."""
 
 SAMPLE_RATE_RANGE_HZ = (20.0, 200.0)
 """Accepted sample rates: the collocation puts one node per sample (50 Hz, the gait paper's and
@@ -93,9 +102,16 @@ class Trial:
     events: dict[str, GaitEvents]
     truth: dict[str, Any] = field(default_factory=dict)
     name: str = "trial"
+    unmeasured: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         validate_trial_arrays(self.time_s, self.belt_speed_mps, self.q, self.events)
+        object.__setattr__(self, "unmeasured", check_unmeasured(self.unmeasured))
+
+    @property
+    def measured_rows(self) -> tuple[int, ...]:
+        """Rows of q that hold data (all but :attr:`unmeasured`)."""
+        return tuple(i for i, name in enumerate(COORDINATES) if name not in self.unmeasured)
 
     @property
     def duration_s(self) -> float:
@@ -115,7 +131,9 @@ class Trial:
     def to_dict(self) -> dict[str, Any]:
         p = self.participant
         columns = {"time_s": self.time_s, "belt_speed_mps": self.belt_speed_mps}
-        columns |= {c: self.q[:, i] for i, c in enumerate(COORDINATE_COLUMNS)}
+        columns |= {c: self.q[:, i] for i, c in enumerate(COORDINATE_COLUMNS)
+                    if COORDINATES[i] not in self.unmeasured}
+        extra = {"unmeasured": list(self.unmeasured)} if self.unmeasured else {}
         return {
             "format": FORMAT_NAME,
             "version": FORMAT_VERSION,
@@ -126,7 +144,21 @@ class Trial:
                               "toe_off_s": e.toe_off_s.tolist()}
                        for side, e in self.events.items()},
             "truth": _jsonable(self.truth),
+            **extra,
         }
+
+
+def check_unmeasured(names: Any) -> tuple[str, ...]:
+    """``names`` as a tuple of distinct coordinates that a trial may lack."""
+    if isinstance(names, str) or not isinstance(names, list | tuple):
+        raise TrialFormatError("unmeasured", f"is {_kind(names)}", "a list of coordinate names")
+    for name in names:
+        if name not in UNMEASURABLE:
+            raise TrialFormatError("unmeasured", f"{name!r} cannot be unmeasured",
+                                   "a subset of " + ", ".join(UNMEASURABLE))
+    if len(set(names)) != len(names):
+        raise TrialFormatError("unmeasured", "names a coordinate twice", "distinct names")
+    return tuple(names)
 
 
 def _jsonable(value: Any) -> Any:
@@ -391,11 +423,18 @@ def trial_from_dict(data: Any, source: str = "trial") -> Trial:
     columns = data.get("columns")
     if not isinstance(columns, dict):
         raise TrialFormatError("columns", "is missing", "an object of named columns")
-    for name in REQUIRED_COLUMNS:
+    unmeasured = check_unmeasured(data.get("unmeasured", []))
+    absent = {COORDINATE_COLUMNS[COORDINATES.index(name)] for name in unmeasured}
+    present = tuple(name for name in REQUIRED_COLUMNS if name not in absent)
+    for name in present:
         if name not in columns:
             raise TrialFormatError(f"columns.{name}", "is missing",
-                                   "columns " + ", ".join(REQUIRED_COLUMNS))
-    arrays = {name: _numbers(f"columns.{name}", columns[name]) for name in REQUIRED_COLUMNS}
+                                   "columns " + ", ".join(present))
+    given = sorted(absent & set(columns))
+    if given:
+        raise TrialFormatError(f"columns.{given[0]}", "is given for an unmeasured coordinate",
+                               "no column, or drop it from unmeasured")
+    arrays = {name: _numbers(f"columns.{name}", columns[name]) for name in present}
     n = len(arrays["time_s"])
     for name, values in arrays.items():
         if len(values) != n:
@@ -412,9 +451,10 @@ def trial_from_dict(data: Any, source: str = "trial") -> Trial:
         raise TrialFormatError(field, str(error).split(": ", 1)[1]) from None
     truth = _check_truth(data.get("truth"), n)
     name = check_name("name", data.get("name", source), TrialFormatError)
-    q = np.column_stack([arrays[c] for c in COORDINATE_COLUMNS])
+    q = np.column_stack([arrays[c] if c in arrays else np.full(n, UNMEASURED_FILL_RAD)
+                         for c in COORDINATE_COLUMNS])
     trial = Trial(participant, arrays["time_s"], arrays["belt_speed_mps"], q, events,
-                  truth=truth, name=name)
+                  truth=truth, name=name, unmeasured=unmeasured)
     check_trial_ranges(trial)
     return trial
 

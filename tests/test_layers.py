@@ -20,13 +20,13 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("pinid.anthropometry", "pinid.urdf"),
     ("pinid._bridge", "pinid.bridge", "pinid.model", "pinid.contact", "pinid.kinematics",
      "pinid.simulate"),
-    ("pinid.trial", "pinid.events", "pinid.phases", "pinid.swing_path"),
+    ("pinid.trial", "pinid.events", "pinid.phases", "pinid.swing_path", "pinid.reference"),
     ("pinid.collocation", "pinid.controller", "pinid.closed_loop"),
     ("pinid.periodic", "pinid.synthetic"),
     # benchmark builds the identification NLP for bench/, so it sits with identification.
     ("pinid.identification", "pinid.uncertainty", "pinid.benchmark"),
     ("pinid.replay", "pinid._meshcat_server", "pinid.io.moore", "pinid.io.moore_export",
-     "pinid.io.moore_files"),
+     "pinid.io.moore_files", "pinid.io.table"),
     ("pinid.slip",),
     ("pinid.study", "pinid.cli", "pinid"),
 )

@@ -1,9 +1,6 @@
 """Moore (2015) trial folders: export a pinid trial, import it back, and reject bad files.
 
-The fast tests use a small walking trial made at test time (about 5 s): a periodic gait of the
-reference body (20 nodes per step, minimum effort) repeated for 2.2 s, resampled at 50 Hz, with
-a varying belt speed and 0.5° angle noise. It is a kinematic fixture (the belt speed does not
-drive its dynamics) with the model's own contact forces, enough for the file format.
+The fast tests use the small walking trial of ``tests/_walking.py`` with 0.5° angle noise.
 """
 
 from __future__ import annotations
@@ -13,6 +10,7 @@ import re
 
 import numpy as np
 import pytest
+from _walking import SAMPLE_S, walking_trial
 
 from pinid import Participant
 from pinid.cli import main
@@ -24,29 +22,11 @@ from pinid.io.moore_files import LOWER_MARKER_SET, MooreFileError
 from pinid.model import GaitModel
 from pinid.trial import Trial, load_trial, save_trial
 
-SAMPLE_S = 0.02  # one sample of the 50-Hz trials
-
 
 @pytest.fixture(scope="module")
 def clean_walking() -> Trial:
     """The fixture trial without angle noise."""
-    from pinid.periodic import gait_events, periodic_trial, solve_periodic_gait
-
-    participant = Participant(1.80, 75.0, "S1", "male")
-    model = GaitModel.from_participant(participant)
-    steady = periodic_trial(model, solve_periodic_gait(model, 1.2, nodes=20), participant,
-                            cycles=2)
-    time_s = np.arange(0.0, steady.duration_s + 1e-9, SAMPLE_S)
-
-    def resample(values):
-        return np.column_stack([np.interp(time_s, steady.time_s, c) for c in values.T])
-
-    q = resample(steady.q)
-    forces = resample(np.asarray(steady.truth["grf"]["forces"]))
-    events = gait_events(time_s, forces.T, model.mass_kg * GRAVITY_MPS2)
-    belt = 1.2 + 0.08 * np.sin(2 * np.pi * time_s / 1.3)
-    return Trial(participant, time_s, belt, q, events,
-                 truth={"grf": {"time_s": time_s, "forces": forces}}, name="walking")
+    return walking_trial()
 
 
 @pytest.fixture(scope="module")

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..closed_loop import masked_torque_rate
 from ..collocation import ResidualTerm
+from ..errors import InputError
 from ..model import NU
 from ..trial import Trial
 from .formulation import Formulation
@@ -32,9 +33,13 @@ def tracking_objective(trial: Trial, formulation: Formulation,
     """blocks → the tracking and torque-prior terms of ``trial`` under ``formulation``.
 
     ``active`` (6 × N, default all) marks the open-loop torques (see
-    :func:`~pinid.closed_loop.masked_torque_rate`).
+    :func:`~pinid.closed_loop.masked_torque_rate`). Coordinates the trial did not measure
+    (:attr:`~pinid.trial.Trial.unmeasured`) are not tracked.
     """
-    rows = list(formulation.tracked)
+    rows = [row for row in formulation.tracked if row in trial.measured_rows]
+    if not rows:
+        raise InputError("tracked", f"{formulation.tracked} holds no measured coordinate",
+                         "at least one row the trial measured")
     measured = ca.DM(trial.q.T[rows])
     nodes = len(trial.time_s)
     units = ca.repmat(ca.DM([100.0 if r < 2 else 180.0 / np.pi for r in rows]), 1, nodes)

@@ -18,7 +18,6 @@ import numpy as np
 from backends import Backend
 
 from ..closed_loop import ClosedLoopProblem
-from ..conventions import COORDINATES
 from ..errors import InputError
 from ..gains import GAIN_NAMES, Gains
 from ..model import GaitModel
@@ -138,8 +137,8 @@ def staged_start(trial: Trial, smooth: Trial, model: GaitModel, swing_path: Swin
     """(q, v, τ, stage iterations): ``guess`` (q, v, τ) after stage 0 and (with
     ``strategy.fixed_gain_stage``) the closed loop with the gains fixed at ``initial_gains``.
 
-    Stage 0: every joint open-loop with smooth per-node torques, tracking all nine coordinates
-    of ``smooth`` (the low-passed data, or the raw data with ``stage0_tracks_raw``) — a
+    Stage 0: every joint open-loop with smooth per-node torques, tracking every measured
+    coordinate of ``smooth`` (the low-passed data, or the raw data with ``stage0_tracks_raw``) — a
     smooth, dynamically consistent motion close to the data (a guess that follows the raw
     data sends the first Newton steps into poor local minima). It has no
     contact constraints: they make this stage's touchdowns worse, not better. A stage that
@@ -153,7 +152,7 @@ def staged_start(trial: Trial, smooth: Trial, model: GaitModel, swing_path: Swin
         swinging={side: np.zeros_like(f) for side, f in schedule.swinging.items()})
     stage0 = dataclasses.replace(
         formulation, torque_knot_interval=None, contact_margin_bw=None,
-        tracked=tuple(range(len(COORDINATES))),
+        tracked=trial.measured_rows,
         torque_rate_weight=strategy.stage0_torque_rate_weight)
     staged, iterations = _stage_result(backend, closed_loop_problem(
         smooth, model, swing_path, stage0, q, v, tau, gains=initial_gains, schedule=open_loop), 0)
