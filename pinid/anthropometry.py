@@ -199,6 +199,48 @@ def segment_parameters(participant: Participant, segment: str) -> SegmentParamet
     return SegmentParameters(segment, mass, length, com, pitch, principal)
 
 
+BODY_QUANTITIES: tuple[str, ...] = ("length", "mass", "inertia")
+BODY_FACTOR_RANGE = (0.5, 1.5)
+"""Accepted factor on a segment's Winter length, mass or inertia (:func:`scaled_body`)."""
+
+
+def scaled_body(participant: Participant, factors: Mapping[str, Mapping[str, float]]
+                ) -> tuple[dict[str, SegmentParameters], FootGeometry]:
+    """The participant's segments and foot with each segment's Winter length, mass and inertia
+    multiplied by ``factors[segment][quantity]`` (missing entries: 1).
+
+    A length factor also scales the segment's centre of mass (and, for the foot, its ankle
+    height and contact points); the inertia factor scales the inertia about the COM.
+    """
+    if not isinstance(factors, Mapping):
+        raise ParticipantError("body_factors", f"{type(factors).__name__} is not an object",
+                               "segment names and their length, mass, inertia factors")
+    unknown = sorted(set(factors) - set(SEGMENTS), key=str)
+    if unknown:
+        raise ParticipantError("body_factors", f"unknown segment {unknown[0]!r}",
+                               ", ".join(SEGMENTS))
+    scaled: dict[str, SegmentParameters] = {}
+    foot = participant.foot_geometry()
+    for name, nominal in participant.segments().items():
+        given = factors.get(name, {})
+        if not isinstance(given, Mapping) or set(given) - set(BODY_QUANTITIES):
+            raise ParticipantError(f"body_factors.{name}", f"{given!r} is not an object of "
+                                   "factors", ", ".join(BODY_QUANTITIES))
+        length, mass, inertia = (check_number(f"body_factors.{name}.{quantity}",
+                                              given.get(quantity, 1.0), *BODY_FACTOR_RANGE, "",
+                                              ParticipantError)
+                                 for quantity in BODY_QUANTITIES)
+        scaled[name] = SegmentParameters(
+            name, nominal.mass_kg * mass, nominal.length_m * length,
+            (nominal.com_m[0] * length, nominal.com_m[1] * length),
+            nominal.pitch_inertia_kgm2 * inertia,
+            tuple(i * inertia for i in nominal.inertia_kgm2))  # type: ignore[arg-type]
+        if name == "foot":
+            foot = FootGeometry(foot.ankle_height_m * length, foot.heel_x_m * length,
+                                foot.toe_x_m * length)
+    return scaled, foot
+
+
 # --- Table 1 of the gait paper (Wang & van den Bogert) ----------------------------------------
 _TABLE1_ROWS: tuple[tuple[str, str, float, float], ...] = (
     ("F1", "female", 1.72, 64.5),

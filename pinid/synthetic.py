@@ -10,20 +10,22 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
 
 from backends import Backend, get_backend
 
-from .anthropometry import Participant
+from .anthropometry import BODY_QUANTITIES, SEGMENTS, Participant
 from .closed_loop import (
     IPOPT_OPTIONS,
     build_closed_loop_problem,
     check_closed_loop_backend,
     masked_torque_rate,
 )
+from .contact import ContactParameters
 from .conventions import GRAVITY_MPS2
 from .errors import InputError, PinidError, check_number
 from .events import gait_events
@@ -37,6 +39,10 @@ from .trial import Trial
 
 TRUE_GAINS = Gains(P1=0.7, P2=0.85, Kp_hip=1200.0, Kd_hip=150.0, Kp_knee=800.0, Kd_knee=120.0)
 """The synthetic trials' default true gains."""
+
+
+BODY_SPREAD_MAX = 0.3
+"""Largest ``body_spread``: factors within 0.7 to 1.3."""
 
 
 @dataclass(frozen=True)
@@ -74,6 +80,17 @@ class SyntheticSettings:
         "sample rate (Hz)")
     max_phase_passes: int = setting(3,
         "solves with the phases detected from the previous one before giving up")
+    body_spread: float = setting(0.0,
+        "relative spread of the walker's body around Winter's table: each segment's length, "
+        "mass and inertia scaled by a seeded factor uniform within 1 ± this (0: Winter's "
+        "body); the trial's participant stays the nominal one")
+    contact_stiffness_npm: float | None = setting(None,
+        "the walker's contact stiffness K_p (N/m; None: the model's own, 1e5)")
+    contact_damping_spm: float | None = setting(None,
+        "the walker's contact damping K_d (s/m; None: the model's own, 1.0)")
+    noise_correlation_s: float = setting(0.0,
+        "time constant (s) of the joint-angle noise, an AR(1) process of standard deviation "
+        "noise_deg (0: white)")
 
     def __post_init__(self) -> None:
         # belt_std_mps and torque_rate_weight are checked, not converted, so they enter the
@@ -98,6 +115,14 @@ class SyntheticSettings:
         if not 1 <= self.max_phase_passes <= 10:
             raise InputError("max_phase_passes", f"{self.max_phase_passes} is out of range",
                              "1 to 10")
+        for name, low, high, unit, optional in (
+                ("body_spread", 0.0, BODY_SPREAD_MAX, "", False),
+                ("contact_stiffness_npm", 1e4, 1e6, "N/m", True),
+                ("contact_damping_spm", 0.0, 5.0, "s/m", True),
+                ("noise_correlation_s", 0.0, 2.0, "s", False)):
+            if not (optional and getattr(self, name) is None):
+                object.__setattr__(self, name, check_number(name, getattr(self, name), low, high,
+                                                            unit))
 
     @property
     def nodes(self) -> int:
@@ -110,7 +135,8 @@ _DEFAULTS = SyntheticSettings()
 def belt_speed_profile(time_s: np.ndarray, mean_mps: float,
                        std_mps: float = _DEFAULTS.belt_std_mps,
                        cutoff_hz: float = _DEFAULTS.belt_cutoff_hz, seed: int = 0) -> np.ndarray:
-    """Random belt speed (m/s): white noise low-passed at ``cutoff_hz``, scaled to ``std_mps``.
+    """Random belt speed (m/s): white noise low-passed at ``cutoff_hz``, scaled to ``std_mps``,
+    of mean ``mean_mps``.
 
     The first and last half second ramp in and out, so the trial starts and ends at the mean.
     """
@@ -122,10 +148,72 @@ def belt_speed_profile(time_s: np.ndarray, mean_mps: float,
     sos = butter(2, cutoff_hz, fs=rate, output="sos")
     smooth = sosfiltfilt(sos, noise)[100:-100]
     ramp = np.clip(np.minimum(time_s - time_s[0], time_s[-1] - time_s) / 0.5, 0.0, 1.0)
-    shaped = smooth * ramp
+    # centred under the ramp, so the trial's mean speed is the one asked for
+    shaped = (smooth - np.sum(smooth * ramp) / np.sum(ramp)) * ramp
     if std_mps > 0:
         shaped *= std_mps / np.std(shaped)
     return mean_mps + shaped
+
+
+def body_factors(spread: float, seed: int) -> dict[str, dict[str, float]]:
+    """Seeded factors on each segment's length, mass and inertia, uniform within
+    1 ± ``spread`` (both legs alike)."""
+    spread = check_number("body_spread", spread, 0.0, BODY_SPREAD_MAX)
+    rng = np.random.default_rng(seed + 2_000_003)  # a stream of its own: belt, noise unchanged
+    return {segment: {quantity: float(1.0 + spread * rng.uniform(-1.0, 1.0))
+                      for quantity in BODY_QUANTITIES} for segment in SEGMENTS}
+
+
+def angle_noise_rad(rng: np.random.Generator, shape: tuple[int, int], noise_deg: float,
+                    correlation_s: float = 0.0, sample_interval_s: float = 0.02) -> np.ndarray:
+    """Joint-angle noise (rad), nodes × angles, of standard deviation ``noise_deg``: white, or
+    with ``correlation_s > 0`` an AR(1) process of that time constant (autocorrelation
+    exp(−lag / correlation_s)), each column scaled to the standard deviation exactly."""
+    sigma = np.radians(noise_deg)
+    if correlation_s <= 0:
+        return rng.normal(0.0, sigma, shape)
+    a = float(np.exp(-sample_interval_s / correlation_s))
+    innovations = rng.standard_normal(shape)
+    noise = np.empty(shape)
+    noise[0] = innovations[0]  # the stationary distribution
+    for k in range(1, shape[0]):
+        noise[k] = a * noise[k - 1] + np.sqrt(1.0 - a * a) * innovations[k]
+    return noise * (sigma / np.std(noise, axis=0))
+
+
+def walker_model(model: GaitModel, participant: Participant,
+                 factors: Mapping[str, Mapping[str, float]] | None = None,
+                 stiffness_npm: float | None = None,
+                 damping_spm: float | None = None) -> GaitModel:
+    """The model of the synthetic walker: ``model`` itself, or the participant's body scaled by
+    ``factors`` (:func:`pinid.anthropometry.scaled_body`) and/or ``model``'s contact with the
+    stiffness (N/m) and damping (s/m) given."""
+    if factors is None and stiffness_npm is None and damping_spm is None:
+        return model
+    contact = model.contact or ContactParameters()
+    if stiffness_npm is not None:
+        contact = replace(contact, stiffness_npm=stiffness_npm)
+    if damping_spm is not None:
+        contact = replace(contact, damping_spm=damping_spm)
+    if factors is None:
+        return GaitModel.from_xml(model.urdf_xml, contact, gravity=model.gravity)
+    from .urdf import urdf_string
+
+    return GaitModel.from_xml(urdf_string(participant, factors), contact, gravity=model.gravity)
+
+
+def truth_walker(trial: Trial, model: GaitModel | None = None) -> GaitModel:
+    """The model of the walker that made a synthetic ``trial`` (its ``truth``'s body factors
+    and contact) around ``model`` (default: the trial participant's); ``model`` itself for a
+    trial inside its class."""
+    truth = trial.truth or {}
+    if model is None:
+        model = GaitModel.from_participant(trial.participant)
+    contact, own = truth.get("contact") or {}, model.contact or ContactParameters()
+    stiffness, damping = contact.get("stiffness_npm"), contact.get("damping_spm")
+    return walker_model(model, trial.participant, (truth.get("body") or {}).get("factors"),
+                        None if stiffness == own.stiffness_npm else stiffness,
+                        None if damping == own.damping_spm else damping)
 
 
 def _resample_periodic(gait: PeriodicGait, time_s: np.ndarray):
@@ -254,18 +342,36 @@ def make_synthetic_trial(
     torque_rate_weight: float = _DEFAULTS.torque_rate_weight,
     torque_knot_interval: int | None = _DEFAULTS.torque_knot_interval,
     torque_knots_at_phase_changes: bool = _DEFAULTS.torque_knots_at_phase_changes,
+    body_spread: float = _DEFAULTS.body_spread,
+    contact_stiffness_npm: float | None = _DEFAULTS.contact_stiffness_npm,
+    contact_damping_spm: float | None = _DEFAULTS.contact_damping_spm,
+    noise_correlation_s: float = _DEFAULTS.noise_correlation_s,
 ) -> SyntheticTrial:
     """A perturbed trial made by the closed loop with ``gains`` (see the module docstring);
     the arguments are :class:`SyntheticSettings`' fields.
 
     The open-loop torques are piecewise linear with knots every ``torque_knot_interval`` nodes
-    (None: free at every node), smoothed further by ``torque_rate_weight``.
+    (None: free at every node), smoothed further by ``torque_rate_weight``. ``model`` is the
+    identification's model of ``participant``; the walker that makes the motion is
+    :func:`walker_model` (``model`` itself unless ``body_spread`` or a contact parameter is
+    set), whose periodic gait ``periodic`` must then be left to None.
     """
     settings = SyntheticSettings(belt_speed_mps, duration_s, gains, noise_deg, belt_std_mps,
                                  seed=seed, torque_rate_weight=torque_rate_weight,
                                  torque_knot_interval=torque_knot_interval,
-                                 torque_knots_at_phase_changes=torque_knots_at_phase_changes)
+                                 torque_knots_at_phase_changes=torque_knots_at_phase_changes,
+                                 body_spread=body_spread,
+                                 contact_stiffness_npm=contact_stiffness_npm,
+                                 contact_damping_spm=contact_damping_spm,
+                                 noise_correlation_s=noise_correlation_s)
     speed, duration, noise = settings.belt_speed_mps, settings.duration_s, settings.noise_deg
+    factors = body_factors(settings.body_spread, seed) if settings.body_spread > 0 else None
+    walker = walker_model(model, participant, factors, settings.contact_stiffness_npm,
+                          settings.contact_damping_spm)
+    if periodic is not None and walker is not model:
+        raise InputError("periodic", "was given for a walker other than the model (body_spread "
+                         "or a contact parameter set)", "None: the walker's own gait is solved")
+    model = walker
     start = time.perf_counter()
     say = print if progress else (lambda *a, **k: None)
     if periodic is None:
@@ -293,11 +399,13 @@ def make_synthetic_trial(
     say("[3/3] measurement noise and gait events")
     rng = np.random.default_rng(seed + 1_000_003)
     measured = q.T.copy()
-    measured[:, 2:] += rng.normal(0.0, np.radians(noise), measured[:, 2:].shape)
+    measured[:, 2:] += angle_noise_rad(rng, measured[:, 2:].shape, noise,
+                                       settings.noise_correlation_s, time_s[1] - time_s[0])
     truth = {
         "kind": "synthetic perturbed trial (closed loop with known gains)",
         "gains": gains.to_dict(),
         "noise_deg": noise,
+        "noise_correlation_s": settings.noise_correlation_s,
         "seed": seed,
         "belt_speed_mean_mps": speed,
         "belt_speed_std_mps": float(np.std(belt)),
@@ -308,6 +416,8 @@ def make_synthetic_trial(
         "q": q.T, "v": v.T, "tau": tau.T,
         "grf": {"time_s": time_s, "forces": grf.T},
         "contact": model.contact.to_dict() if model.contact else None,
+        "body": {"spread": settings.body_spread, "factors": factors,
+                 "mass_kg": model.mass_kg, "segment_lengths_m": model.segment_lengths_m},
         "solver": {"status": result.status.value, "iterations": iterations,
                    "wall_time_s": result.wall_time_s},
     }

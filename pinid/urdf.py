@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import os
 import xml.etree.ElementTree as ET
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
-from .anthropometry import TABLE1, Participant, check_name
+from .anthropometry import TABLE1, Participant, check_name, scaled_body
 from .conventions import JOINT_AXIS_Y, PELVIS_FRAME, SIDES
 from .io.atomic import write_text_atomic
 from .io.paths import check_output_file, check_output_folder
@@ -84,12 +84,16 @@ def _joint(robot, name, kind, parent, child, xyz=(0.0, 0.0, 0.0), axis=None, lim
                       effort=_num(effort), velocity=_num(VELOCITY_LIMIT_RADPS))
 
 
-def urdf_element(participant: Participant) -> ET.Element:
-    """The ``<robot>`` element of a participant's gait model."""
+def urdf_element(participant: Participant,
+                 body_factors: Mapping[str, Mapping[str, float]] | None = None) -> ET.Element:
+    """The ``<robot>`` element of a participant's gait model; ``body_factors`` scale its
+    segments' lengths, masses and inertias (:func:`~pinid.anthropometry.scaled_body`)."""
     check_name("name", participant.name)  # XML cannot hold control characters
     height = participant.height_m
-    segments = participant.segments()
-    foot = participant.foot_geometry()
+    if body_factors is None:
+        segments, foot = participant.segments(), participant.foot_geometry()
+    else:
+        segments, foot = scaled_body(participant, body_factors)
     robot = ET.Element("robot", name=participant.name)
     for material, rgba in _COLOURS.items():
         ET.SubElement(ET.SubElement(robot, "material", name=material), "color", rgba=_vec(rgba))
@@ -153,9 +157,11 @@ def urdf_element(participant: Participant) -> ET.Element:
     return robot
 
 
-def urdf_string(participant: Participant) -> str:
-    """The URDF XML text of a participant's gait model (deterministic)."""
-    robot = urdf_element(participant)
+def urdf_string(participant: Participant,
+                body_factors: Mapping[str, Mapping[str, float]] | None = None) -> str:
+    """The URDF XML text of a participant's gait model (deterministic); ``body_factors`` as
+    :func:`urdf_element`'s."""
+    robot = urdf_element(participant, body_factors)
     ET.indent(robot, space="  ")
     body = ET.tostring(robot, encoding="unicode")
     return f'<?xml version="1.0" encoding="utf-8"?>\n{body}\n'
