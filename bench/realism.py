@@ -1,0 +1,138 @@
+"""Realism bench: pinid's periodic gait and a synthetic trial against Winter's normal gait.
+
+    python bench/realism.py [--height 1.80 --mass 75] [--speeds 0.8 1.2 1.6]
+        [--duration 10] [--no-synthetic]
+
+For each speed: the periodic gait (:func:`pinid.periodic.periodic_gait`) repeated over three
+cycles (:func:`pinid.periodic.periodic_trial`), and a synthetic trial from it
+(:func:`pinid.synthetic.make_synthetic_trial`, its noise-free motion ``truth["q"]``), each
+reduced to the mean right-leg stride from right heel strike (events from the contact forces,
+:mod:`pinid.events`), and Winter's normal-cadence averages (1.325 m/s,
+:func:`pinid.reference.winter_normal`). Printed: the features of
+:func:`pinid.reference.gait_features` (angles in deg, hip flexion, knee flexion and ankle
+plantarflexion positive; "@" gives the % of the stride), the solve times, and the trial's mean
+belt speed minus the speed asked for.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from pinid import Participant  # noqa: E402
+from pinid.model import GaitModel  # noqa: E402
+from pinid.periodic import periodic_gait, periodic_trial  # noqa: E402
+from pinid.reference import (  # noqa: E402
+    gait_features,
+    mean_stride,
+    stance_percent,
+    winter_normal,
+)
+from pinid.synthetic import make_synthetic_trial  # noqa: E402
+from pinid.trial import Trial  # noqa: E402
+
+PERCENT = np.linspace(0.0, 100.0, 201)
+ROWS: tuple[tuple[str, str, str | None], ...] = (
+    ("hip range", "hip_range_deg", None),
+    ("knee swing peak", "knee_swing_peak_deg", "knee_swing_peak_pct"),
+    ("knee stance flexion peak", "knee_stance_peak_deg", "knee_stance_peak_pct"),
+    ("knee mid-stance minimum", "knee_midstance_min_deg", None),
+    ("ankle push-off peak", "ankle_pushoff_deg", "ankle_pushoff_pct"),
+    ("swing ankle (most dorsiflexed)", "swing_ankle_deg", None),
+    ("ankle at heel strike", "ankle_heel_strike_deg", None),
+    ("stance (% of stride)", "stance_pct", None),
+    ("hip RMS vs Winter (offset removed)", "hip_rms_deg", None),
+    ("knee RMS vs Winter", "knee_rms_deg", None),
+    ("ankle RMS vs Winter", "ankle_rms_deg", None),
+    ("hip r", "hip_r", None),
+    ("knee r", "knee_r", None),
+    ("ankle r", "ankle_r", None),
+)
+"""(label, feature, feature giving its % of the stride)."""
+
+
+def stride_features(trial: Trial, q: np.ndarray, reference) -> tuple[dict[str, float], int]:
+    """Features of the mean right stride of ``q`` (n × 9, rad) at ``trial``'s times and
+    events, and the number of strides averaged."""
+    right = trial.events["r"]
+    angles, strides = mean_stride(trial.time_s, np.degrees(q[:, 3:6].T), right.heel_strike_s,
+                                  PERCENT)
+    stance = stance_percent(right.heel_strike_s, right.toe_off_s)
+    return gait_features(PERCENT, angles, stance, reference), strides
+
+
+def cell(features: dict[str, float] | None, key: str, at: str | None) -> str:
+    if features is None or key not in features:
+        return "-"
+    value = features[key]
+    text = f"{value:.2f}" if key.endswith("_r") else f"{value:.1f}"
+    return f"{text} @{features[at]:.0f}" if at else text
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--height", type=float, default=1.80, help="body height (m)")
+    parser.add_argument("--mass", type=float, default=75.0, help="body mass (kg)")
+    parser.add_argument("--speeds", type=float, nargs="+", default=[0.8, 1.2, 1.6],
+                        help="belt speeds (m/s)")
+    parser.add_argument("--duration", type=float, default=10.0,
+                        help="synthetic trial length (s)")
+    parser.add_argument("--no-synthetic", action="store_true",
+                        help="the periodic gaits only")
+    args = parser.parse_args()
+    participant = Participant(args.height, args.mass, "bench")
+    model = GaitModel.from_participant(participant)
+    reference = winter_normal()
+    winter = gait_features(reference.percent, reference.angles_deg, reference.stance_percent,
+                           reference)
+    columns: list[tuple[str, dict[str, float] | None]] = [
+        (f"Winter {reference.speed_mps:.3f}", winter)]
+    notes = []
+    for speed in args.speeds:
+        start = time.perf_counter()
+        gait = periodic_gait(model, speed)
+        periodic_s = time.perf_counter() - start
+        nominal = periodic_trial(model, gait, participant, cycles=3)
+        features, strides = stride_features(nominal, nominal.q, reference)
+        columns.append((f"periodic {speed:.1f}", features))
+        notes.append(f"periodic {speed:.1f} m/s: {gait.info['start']} start won, "
+                     f"{gait.iterations} IPOPT iterations in its solve, {periodic_s:.0f} s in "
+                     f"all (continuation + direct), objective {gait.info['objective']:.4f}, "
+                     f"cadence {gait.cadence_steps_per_min:.1f}/min, {strides} strides")
+        if args.no_synthetic:
+            continue
+        start = time.perf_counter()
+        synthetic = make_synthetic_trial(model, participant, speed, args.duration,
+                                         periodic=gait)
+        synthetic_s = time.perf_counter() - start
+        trial = synthetic.trial
+        features, strides = stride_features(trial, np.asarray(trial.truth["q"]), reference)
+        features["belt_bias_mps"] = float(np.mean(trial.belt_speed_mps) - speed)
+        columns.append((f"synthetic {speed:.1f}", features))
+        notes.append(f"synthetic {speed:.1f} m/s: {args.duration:.0f} s, {synthetic.iterations} "
+                     f"IPOPT iterations, {synthetic_s:.0f} s, {strides} strides")
+    rows = [*ROWS, ("mean belt speed - asked (m/s)", "belt_bias_mps", None)]
+    width = max(len(label) for label, _, _ in rows) + 2
+    header = "".join(f"{name:>15}" for name, _ in columns)
+    print(f"{args.height:.2f} m, {args.mass:.0f} kg")
+    print(f"{'feature (deg)':<{width}}{header}")
+    for label, key, at in rows:
+        cells = []
+        for _, features in columns:
+            if key == "belt_bias_mps" and features is not None and key in features:
+                cells.append(f"{features[key]:+.1e}")
+            else:
+                cells.append(cell(features, key, at))
+        print(f"{label:<{width}}" + "".join(f"{c:>15}" for c in cells))
+    for note in notes:
+        print(note)
+
+
+if __name__ == "__main__":
+    main()
