@@ -1,7 +1,7 @@
 """Realism bench: pinid's periodic gait and a synthetic trial against Winter's normal gait.
 
     python bench/realism.py [--height 1.80 --mass 75] [--speeds 0.8 1.2 1.6]
-        [--duration 10] [--no-synthetic]
+        [--duration 10] [--no-synthetic] [--tracking-weights 0 10] [--progress]
 
 For each speed: the periodic gait (:func:`pinid.periodic.periodic_gait`) repeated over three
 cycles (:func:`pinid.periodic.periodic_trial`), and a synthetic trial from it
@@ -11,7 +11,9 @@ reduced to the mean right-leg stride from right heel strike (events from the con
 :func:`pinid.reference.winter_normal`). Printed: the features of
 :func:`pinid.reference.gait_features` (angles in deg, hip flexion, knee flexion and ankle
 plantarflexion positive; "@" gives the % of the stride), the solve times, and the trial's mean
-belt speed minus the speed asked for.
+belt speed minus the speed asked for. ``--tracking-weights`` solves the periodic gaits with each
+weight of the Winter tracking term (:func:`pinid.periodic.solve_periodic_gait`; 0, the default,
+is pinid's gait); each column then lists the realism targets (:data:`TARGETS`) it misses.
 """
 
 from __future__ import annotations
@@ -26,9 +28,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from pinid import Participant  # noqa: E402
+from pinid.errors import PinidError  # noqa: E402
 from pinid.model import GaitModel  # noqa: E402
 from pinid.periodic import periodic_gait, periodic_trial  # noqa: E402
 from pinid.reference import (  # noqa: E402
+    JOINTS,
     gait_features,
     mean_stride,
     stance_percent,
@@ -55,6 +59,24 @@ ROWS: tuple[tuple[str, str, str | None], ...] = (
     ("ankle r", "ankle_r", None),
 )
 """(label, feature, feature giving its % of the stride)."""
+
+
+def _push_off_target_deg(speed_mps: float) -> float:
+    """At least 12° at 0.8 m/s and 18° at 1.6 m/s, linear between (15° at 1.2 m/s)."""
+    return 12.0 + 7.5 * (min(max(speed_mps, 0.8), 1.6) - 0.8)
+
+
+TARGETS: tuple[tuple[str, object], ...] = (
+    *((f"{j} RMS<=6", lambda f, v, j=j: f[f"{j}_rms_deg"] <= 6.0) for j in JOINTS),
+    *((f"{j} r>=0.85", lambda f, v, j=j: f[f"{j}_r"] >= 0.85) for j in JOINTS),
+    ("push-off", lambda f, v: f["ankle_pushoff_deg"] >= _push_off_target_deg(v)),
+    ("swing ankle +-6", lambda f, v: abs(f["swing_ankle_deg"]) <= 6.0),
+    ("stance knee 10-25", lambda f, v: 10.0 <= f["knee_stance_peak_deg"] <= 25.0),
+    ("stance knee @8-20", lambda f, v: 8.0 <= f["knee_stance_peak_pct"] <= 20.0),
+    ("mid-stance knee>0", lambda f, v: f["knee_midstance_min_deg"] > 0.0),
+    ("stance 58-66", lambda f, v: 58.0 <= f["stance_pct"] <= 66.0),
+)
+"""The issue's realism targets: (name, test of features at a speed (m/s))."""
 
 
 def stride_features(trial: Trial, q: np.ndarray, reference) -> tuple[dict[str, float], int]:
@@ -85,6 +107,9 @@ def main() -> None:
                         help="synthetic trial length (s)")
     parser.add_argument("--no-synthetic", action="store_true",
                         help="the periodic gaits only")
+    parser.add_argument("--tracking-weights", type=float, nargs="+", default=[0.0],
+                        help="weights of the periodic gait's Winter tracking term (per rad²)")
+    parser.add_argument("--progress", action="store_true", help="print every solve")
     args = parser.parse_args()
     participant = Participant(args.height, args.mass, "bench")
     model = GaitModel.from_participant(participant)
@@ -94,17 +119,26 @@ def main() -> None:
     columns: list[tuple[str, dict[str, float] | None]] = [
         (f"Winter {reference.speed_mps:.3f}", winter)]
     notes = []
-    for speed in args.speeds:
+    for weight, speed in ((w, v) for w in args.tracking_weights for v in args.speeds):
+        label = f"{speed:.1f}" + (f" w{weight:g}" if weight else "")
         start = time.perf_counter()
-        gait = periodic_gait(model, speed)
+        try:
+            gait = periodic_gait(model, speed, tracking_weight=weight, progress=args.progress)
+        except PinidError as error:
+            columns.append((f"periodic {label}", None))
+            notes.append(f"periodic {label}: {error}")
+            continue
         periodic_s = time.perf_counter() - start
         nominal = periodic_trial(model, gait, participant, cycles=3)
         features, strides = stride_features(nominal, nominal.q, reference)
-        columns.append((f"periodic {speed:.1f}", features))
-        notes.append(f"periodic {speed:.1f} m/s: {gait.info['start']} start won, "
+        columns.append((f"periodic {label}", features))
+        missed = [name for name, test in TARGETS if not test(features, speed)]
+        notes.append(f"periodic {label} m/s: {gait.info['start']} start won, "
                      f"{gait.iterations} IPOPT iterations in its solve, {periodic_s:.0f} s in "
-                     f"all (continuation + direct), objective {gait.info['objective']:.4f}, "
-                     f"cadence {gait.cadence_steps_per_min:.1f}/min, {strides} strides")
+                     f"all (continuation + direct), objective {gait.info['objective']:.4f} "
+                     f"(effort {gait.info['effort']:.4f}), cadence "
+                     f"{gait.cadence_steps_per_min:.1f}/min, {strides} strides; misses: "
+                     f"{', '.join(missed) or 'none'}")
         if args.no_synthetic:
             continue
         start = time.perf_counter()
@@ -114,12 +148,12 @@ def main() -> None:
         trial = synthetic.trial
         features, strides = stride_features(trial, np.asarray(trial.truth["q"]), reference)
         features["belt_bias_mps"] = float(np.mean(trial.belt_speed_mps) - speed)
-        columns.append((f"synthetic {speed:.1f}", features))
-        notes.append(f"synthetic {speed:.1f} m/s: {args.duration:.0f} s, {synthetic.iterations} "
+        columns.append((f"synthetic {label}", features))
+        notes.append(f"synthetic {label} m/s: {args.duration:.0f} s, {synthetic.iterations} "
                      f"IPOPT iterations, {synthetic_s:.0f} s, {strides} strides")
     rows = [*ROWS, ("mean belt speed - asked (m/s)", "belt_bias_mps", None)]
     width = max(len(label) for label, _, _ in rows) + 2
-    header = "".join(f"{name:>15}" for name, _ in columns)
+    header = "".join(f"{name:>17}" for name, _ in columns)
     print(f"{args.height:.2f} m, {args.mass:.0f} kg")
     print(f"{'feature (deg)':<{width}}{header}")
     for label, key, at in rows:
@@ -129,7 +163,7 @@ def main() -> None:
                 cells.append(f"{features[key]:+.1e}")
             else:
                 cells.append(cell(features, key, at))
-        print(f"{label:<{width}}" + "".join(f"{c:>15}" for c in cells))
+        print(f"{label:<{width}}" + "".join(f"{c:>17}" for c in cells))
     for note in notes:
         print(note)
 

@@ -4,7 +4,9 @@ Half a gait cycle on a backward-Euler grid; the right leg at the end equals the 
 start (and vice versa), pelvis height, trunk and all velocities likewise, pelvis x returns to
 its start (walking in place on the treadmill: average speed zero in the treadmill frame). The
 half-cycle duration is fixed from the typical cadence at the speed (or left free on request).
-Objective: mean squared joint torque plus small acceleration, GRF-rate and foot-slip penalties.
+Objective: mean squared joint torque plus small acceleration, GRF-rate and foot-slip penalties;
+optionally (``tracking_weight`` > 0, off by default) a term pulling the leg angles towards
+Winter's normal-gait averages (:func:`winter_tracking_target`).
 The start is a sinusoidal guess; higher speeds are reached by continuation, each solve
 warm-starting the next, and compared with one solve straight from the guess (the lower-effort
 converged gait is kept).
@@ -27,6 +29,7 @@ from .errors import InputError, PinidError, check_number
 from .events import gait_events
 from .limits import EFFORT_LIMIT_NM, VELOCITY_LIMIT_RADPS, joint_bounds
 from .model import NQ, NU, GaitModel
+from .reference import winter_normal
 from .trial import Trial
 
 TORQUE_SCALE_NM = 100.0
@@ -86,6 +89,14 @@ class PeriodicGait:
         return float(max(right.max(), left.max()) / weight_n)
 
 
+def winter_tracking_target(nodes: int) -> np.ndarray:
+    """Winter's hip, knee and ankle angles (rad, pinid's signs) at the half cycle's ``nodes``
+    (6 × nodes, rows r_hip … l_ankle), time-scaled to the gait's cycle: node 0 is right heel
+    strike, the half cycle spans 0–50 % of the stride, the left leg is half a stride later."""
+    reference, percent = winter_normal(), np.linspace(0.0, 50.0, nodes)
+    return np.radians(np.vstack([reference.at(percent), reference.at(percent + 50.0)]))
+
+
 def _sinusoid_guess(model: GaitModel, nodes: int, half_cycle_s: float, speed: float):
     t = np.linspace(0.0, half_cycle_s, nodes)
     s = t / (2 * half_cycle_s)  # phase of the full cycle, right heel strike at 0
@@ -117,13 +128,17 @@ def solve_periodic_gait(
     acceleration_weight: float = ACCELERATION_WEIGHT,
     force_rate_weight: float = FORCE_RATE_WEIGHT,
     slip_weight: float = SLIP_WEIGHT,
+    tracking_weight: float = 0.0,
 ) -> PeriodicGait:
     """Solve one periodic-gait NLP at ``belt_speed_mps``; warm-started from ``guess`` if given.
 
     ``half_cycle_s``: step duration (s); the default (−1) fixes it from the typical cadence at
     this speed (:func:`typical_cadence_steps_per_min`), ``None`` leaves it free in 0.3–0.8 s.
+    ``tracking_weight`` (per rad²): weight of the mean over nodes of the squared differences
+    of the six leg angles from :func:`winter_tracking_target` (0: no tracking term).
     """
     speed = check_number("belt_speed_mps", belt_speed_mps, 0.0, 3.0, "m/s")
+    tracking_weight = check_number("tracking_weight", tracking_weight, 0.0, 1e6, "per rad²")
     if not 10 <= nodes <= 400:
         raise InputError("nodes", f"{nodes} is out of range", "10 to 400")
     if half_cycle_s is not None and half_cycle_s < 0:
@@ -173,8 +188,12 @@ def solve_periodic_gait(
     friction = ca.reshape(forces[0, :], points, nodes)
     sliding = -ca.sum1(ca.sum2(friction * slip)) / (nodes * weight)
     smoothness = smoothness + slip_weight * sliding
+    objective = effort + smoothness
+    if tracking_weight > 0:
+        target = ca.DM(winter_tracking_target(nodes))
+        objective = objective + tracking_weight * ca.sumsqr(q[3:9, :] - target) / nodes
     zeros = np.zeros(g.shape[0])
-    nlp = NLP(x=x, f=effort + smoothness, g=g, lbx=lbx, ubx=ubx, x0=x_start, lbg=zeros,
+    nlp = NLP(x=x, f=objective, g=g, lbx=lbx, ubx=ubx, x0=x_start, lbg=zeros,
               ubg=zeros, name="periodic_gait")
     solver = get_backend(backend) if isinstance(backend, str) else backend
     result = solver.solve(nlp)
@@ -187,7 +206,9 @@ def solve_periodic_gait(
     return PeriodicGait(speed, time_s, values["q"], values["v"], values["tau"], grf,
                         result.status.value, result.iterations, result.wall_time_s,
                         {"objective": result.objective, "message": result.message,
-                         "constraint_violation": result.constraint_violation})
+                         "constraint_violation": result.constraint_violation,
+                         "effort": float(np.sum((values["tau"][:, 1:] / TORQUE_SCALE_NM) ** 2)
+                                         / (nodes - 1))})
 
 
 def periodic_gait(
@@ -198,6 +219,7 @@ def periodic_gait(
     backend="ipopt",
     progress: bool = False,
     direct_start: bool = True,
+    tracking_weight: float = 0.0,
 ) -> PeriodicGait:
     """Periodic gait at ``belt_speed_mps`` by continuation from slow walking.
 
@@ -205,8 +227,8 @@ def periodic_gait(
     speed, and the converged solve of lower objective is kept: the continuation alone leads
     some bodies (Table 1's F1 and M3 at 1.2 m/s) into a crouched toe-walk on the ankle's
     plantarflexion limit, about 12 % more effort than the heel-to-toe gait the direct solve
-    finds. ``info["start"]`` says which start won. Raises :class:`PinidError` if neither
-    converges.
+    finds. ``info["start"]`` says which start won. ``tracking_weight`` goes to every solve
+    (:func:`solve_periodic_gait`). Raises :class:`PinidError` if neither converges.
     """
     speeds = np.linspace(0.4, belt_speed_mps, continuation_steps) if belt_speed_mps > 0.4 \
         else [belt_speed_mps]
@@ -219,11 +241,13 @@ def periodic_gait(
                   f"{solved.info['objective']:.4f}, cadence {solved.cadence_steps_per_min:.0f}/min")
 
     for speed in speeds:
-        gait = solve_periodic_gait(model, float(speed), nodes, gait, backend)
+        gait = solve_periodic_gait(model, float(speed), nodes, gait, backend,
+                                   tracking_weight=tracking_weight)
         report("(continuation)", gait)
     gait.info["start"] = "continuation"
     if direct_start and len(speeds) > 1:
-        direct = solve_periodic_gait(model, float(belt_speed_mps), nodes, None, backend)
+        direct = solve_periodic_gait(model, float(belt_speed_mps), nodes, None, backend,
+                                     tracking_weight=tracking_weight)
         report("(direct)", direct)
         direct.info["start"] = "direct"
         candidates = [g for g in (gait, direct) if g.status == "converged"] or [gait]

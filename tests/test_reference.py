@@ -1,5 +1,5 @@
-"""Winter's normal-gait reference: the packaged file's shape, units and signs, and the stride
-averaging and features the realism bench uses."""
+"""Winter's normal-gait reference: the packaged file's shape, units and signs, the stride
+averaging and features the realism bench uses, and the periodic gait's tracking target."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from pinid.errors import InputError
+from pinid.periodic import solve_periodic_gait, winter_tracking_target
 from pinid.reference import (
     WINTER_CYCLE_S,
     WINTER_SPEED_MPS,
@@ -70,3 +71,16 @@ def test_mean_stride_and_stance_of_a_periodic_signal(winter):
     assert stance_percent(strikes, strikes + 0.6 * cycle) == pytest.approx(60.0)
     with pytest.raises(InputError):
         mean_stride(time_s, signal, strikes[:1], percent)
+
+
+def test_winter_tracking_target_is_the_half_cycle_mirrored(winter):
+    target = winter_tracking_target(26)
+    assert target.shape == (6, 26)
+    assert np.allclose(np.degrees(target[:3, 0]), winter.angles_deg[:, 0])  # right heel strike
+    assert np.allclose(np.degrees(target[3:, 0]), winter.angles_deg[:, 25])  # left at 50 %
+    assert np.allclose(target[:3, -1], target[3:, 0])  # periodic: the legs swap at 50 %
+
+
+def test_tracking_weight_is_checked():
+    with pytest.raises(InputError, match="tracking_weight"):
+        solve_periodic_gait(None, 1.2, tracking_weight=-1.0)  # type: ignore[arg-type]
