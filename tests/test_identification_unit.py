@@ -17,7 +17,8 @@ def _start(seed, status, rms, p1=0.7):
     return StartResult(seed, status, rms**2, gains, gains, rms, 0.99, 50, 1.0, "msg",
                        q=np.zeros((3, 9)), grf=np.zeros((3, 8)),
                        gain_standard_errors={n: (None if n == "Kd_knee" else 0.01)
-                                             for n in GAIN_NAMES})
+                                             for n in GAIN_NAMES},
+                       gains_on_bound={"Kd_knee": "lower"})
 
 
 def test_fit_metrics():
@@ -78,7 +79,7 @@ def test_printed_gains_carry_their_standard_errors(capsys):
                                   np.zeros(3))
     lines = {line.split()[0]: line for line in format_identification(result).splitlines()[1:]}
     assert "± 0.01" in lines["P1"] and "error  +0.00 %" in lines["P1"]
-    assert "± on bound" in lines["Kd_knee"]
+    assert "on lower bound" in lines["Kd_knee"] and "±" not in lines["Kd_knee"]
 
 
 def test_result_file_round_trips(tmp_path, reference_participant):

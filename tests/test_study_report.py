@@ -193,3 +193,35 @@ def test_index_links_every_file_and_each_link_exists(made):
     assert len(starts) == len(make_plan(made[0]).starts)
     assert (starts["status"] == "error").sum() == 1
     assert starts.loc[starts["status"] == "error", "message"].iloc[0] == "RuntimeError: boom"
+
+
+def test_a_gain_on_its_bound_has_no_standard_error_in_the_recovery_table(tmp_path):
+    """The flag as stored by a start, and found from the gains and the bounds for a start
+    stored before the flags."""
+    from pinid.study import tables
+    from pinid.study.results import load_results
+    from pinid.study.store import ResultStore
+
+    study = table1_study(participants=["F1", "M5"], speeds_mps=[0.8, 1.2], duration_s=2.0,
+                         starts=3)
+    written = fabricated_results(tmp_path, study)
+    store = ResultStore(tmp_path)
+    first = {r["trial_id"]: key for key, r in written.items()
+             if r["period_index"] == 0 and r["start_index"] == 0}
+    flagged = written[first["M5_0.8"]] | {"gains_on_bound": {"Kp_hip": "upper"}}
+    flagged["gains"] = flagged["gains"] | {"Kp_hip": 5000.0}
+    store.write("starts", first["M5_0.8"], flagged)
+    old = written[first["F1_1.2"]]
+    old["gains"] = old["gains"] | {"Kd_knee": 100.0}  # no gains_on_bound key: an old start
+    store.write("starts", first["F1_1.2"], old)
+    results = load_results(tmp_path)
+    recovery = tables.recovery_table(results).set_index(["trial_id", "gain"])
+    assert recovery.loc[("M5_0.8", "Kp_hip"), "on_bound"] == "upper"
+    assert recovery.loc[("F1_1.2", "Kd_knee"), "on_bound"] == "lower"
+    for cell in (("M5_0.8", "Kp_hip"), ("F1_1.2", "Kd_knee")):
+        assert math.isnan(recovery.loc[cell, "standard_error"])
+        assert math.isnan(recovery.loc[cell, "error_in_se"])
+    assert recovery.loc[("M5_0.8", "Kd_hip"), "on_bound"] == ""
+    assert recovery.loc[("M5_0.8", "Kd_hip"), "standard_error"] > 0
+    text = tables.markdown(recovery.reset_index(), 4, index=False)
+    assert re.search(r"\| M5_0.8 \| Kp_hip \| [\d.]+ \| 5000.0000 \| N/A \| upper \|", text)

@@ -49,6 +49,18 @@ def test_covariance_matches_monte_carlo_spread():
     assert predicted == pytest.approx(np.std(slopes), rel=0.15)
 
 
+def test_a_variable_held_fixed_counts_as_on_its_bound():
+    t = np.linspace(0.0, 1.0, 10)
+    nlp = _line_fit_nlp(t, 1.0 - t)
+    solution = get_backend("ipopt").solve(nlp)
+    free = least_squares_covariance(nlp, solution.x, [0, 1], 0.1)
+    held = least_squares_covariance(nlp, solution.x, [0, 1], 0.1, fixed=[1])
+    assert free[1, 1] > 0 and held[1, 1] == 0.0 and held[0, 1] == 0.0
+    assert held[0, 0] == pytest.approx(0.1**2 / t.size, rel=1e-6)  # the mean alone
+    with pytest.raises(InputError, match="fixed"):
+        least_squares_covariance(nlp, solution.x, [0], 0.1, fixed=[3])
+
+
 def test_a_variable_on_its_bound_has_zero_variance():
     t = np.linspace(0.0, 1.0, 10)
     nlp = _line_fit_nlp(t, 1.0 - t, lower_slope=0.0)  # the best slope (−1) is cut off at 0

@@ -10,6 +10,7 @@ the closed-loop model reproduce a trial's six leg joint angles: backward-Euler c
 - :class:`StartStrategy` (:mod:`.start`): how each start is prepared — the staged start.
 - :class:`IdentificationResult` (:mod:`.result`): the starts, the best one, the result file.
 - :mod:`.uncertainty`: linearised standard errors of the gains.
+- :mod:`.diagnostics`: gains on their bounds, the fit per joint, the data's noise level.
 
 pinid's formulation departs from the paper's in two ways (each can be switched back):
 
@@ -34,6 +35,8 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
     "multistart": ("START_SPREAD", "STARTS_FROM", "identify", "perturbed_gains", "solve_start",
                    "start_gains"),
     "informed": ("InformedStart", "informed_gains"),
+    "diagnostics": ("BOUND_TOLERANCE", "NOISE_FACTOR", "fit_note", "gains_on_bound",
+                    "joint_rms_deg", "noise_level_deg"),
     "result": ("RESULT_FORMAT", "RESULT_VERSION", "SIMILAR_BEST_TOLERANCE",
                "IdentificationResult", "StartResult", "fit_metrics", "format_identification"),
     "uncertainty": ("expected_standard_errors", "gain_standard_errors",

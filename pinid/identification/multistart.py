@@ -17,6 +17,7 @@ from ..model import GaitModel
 from ..swing_path import SwingPath
 from ..trial import Trial
 from .backend import identification_backend
+from .diagnostics import gains_on_bound, joint_rms_deg, noise_level_deg
 from .formulation import LEG_ROWS, Formulation
 from .problem import check_trial, resolve_swing_path
 from .result import IdentificationResult, StartResult, fit_metrics
@@ -54,20 +55,25 @@ def solve_start(trial: Trial, model: GaitModel, swing_path: SwingPath, seed: int
                            f"{type(error).__name__}: {error}")
     values = problem.unpack(result.x)
     q = values["q"]
-    r2, rms, per_joint = fit_metrics(q[list(LEG_ROWS)].T, trial.q[:, list(LEG_ROWS)])
+    identified, measured = q[list(LEG_ROWS)].T, trial.q[:, list(LEG_ROWS)]
+    r2, rms, per_joint = fit_metrics(identified, measured)
     grf = _contact_forces(model, q, values["v"], trial.belt_speed_mps)
     gains = Gains.from_array(values["gains"]).to_dict()
+    on_bound = gains_on_bound(gains, formulation.gain_bounds)
     standard_errors: dict[str, float | None] = {}
     if result.converged:
-        try:
-            standard_errors = gain_standard_errors(problem, result.x, rms)
+        try:  # the gains on a bound held there: their linearised errors mean nothing
+            standard_errors = gain_standard_errors(problem, result.x, rms,
+                                                   on_bound=tuple(on_bound))
         except Exception:  # noqa: BLE001 - e.g. a singular KKT matrix: only the error bars
             standard_errors = {n: None for n in GAIN_NAMES}  # are lost, never the start
     return StartResult(seed, result.status.value, float(result.objective), gains,
                        initial_gains.to_dict(), rms, r2, iterations + result.iterations,
                        time.perf_counter() - start,
                        result.message, per_joint, q.T, grf.T,
-                       gain_standard_errors=standard_errors)
+                       gain_standard_errors=standard_errors,
+                       rms_per_joint_deg=joint_rms_deg(identified, measured),
+                       gains_on_bound=on_bound)
 
 
 def _worker(args):
@@ -198,7 +204,8 @@ def identify(
     return IdentificationResult(solver.name, trial.name, results, dict(trial.truth), path,
                                 trial.time_s, participant=trial.participant,
                                 formulation=formulation, strategy=strategy,
-                                starts_from=starts_from, informed=informed)
+                                starts_from=starts_from, informed=informed,
+                                data_noise_deg=noise_level_deg(trial.q[:, list(LEG_ROWS)]))
 
 
 def _progress(total: int, enabled: bool):

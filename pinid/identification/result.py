@@ -4,8 +4,13 @@ File layout (``"format": "pinid-identification-result"``, version 1): ``backend`
 (name), ``trial_file``, ``participant``, ``swing_path``, ``settings`` (the fields of
 :class:`~pinid.identification.Formulation` and :class:`~pinid.identification.StartStrategy`),
 ``best`` (the best start's summary with its ``trajectory`` {time_s, q} and ``grf`` {time_s,
-forces}), ``starts`` (every start's summary), ``similar_best`` {count, gain_std_percent} and
-``truth`` {gains, noise_deg, seed} of a synthetic trial.
+forces}), ``starts`` (every start's summary), ``similar_best`` {count, gain_std_percent},
+``truth`` {gains, noise_deg, seed} of a synthetic trial and ``data_noise`` {rms_deg,
+per_joint_deg}, the trial's noise level (:func:`~pinid.identification.noise_level_deg`). A start's
+summary holds its fit (``r2``, ``rms_deg``, ``r2_per_joint``, ``rms_per_joint_deg``), its gains,
+``gains_on_bound`` {gain: "lower" | "upper"} and ``gain_standard_errors`` (None on a bound).
+Files written before ``gains_on_bound``, ``rms_per_joint_deg`` and ``data_noise`` load: the flags
+are found again from the gains and the stored bounds.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ from ..errors import InputError
 from ..gains import GAIN_NAMES
 from ..io.atomic import write_text_atomic
 from ..swing_path import SwingPath
+from .diagnostics import NOISE_DIFFERENCE_ORDER, fit_note, gains_on_bound, pooled_deg
 from .formulation import Formulation
 from .start import StartStrategy
 
@@ -53,6 +59,11 @@ class StartResult:
     gain_standard_errors: dict[str, float | None] = field(default_factory=dict)
     """Linearised standard error of each gain (its units) for white angle noise of the fit's
     RMS (:func:`~pinid.identification.gain_standard_errors`); None for a gain on its bound."""
+    rms_per_joint_deg: dict[str, float] = field(default_factory=dict)
+    """Tracking RMS error (deg) of each leg joint."""
+    gains_on_bound: dict[str, str] = field(default_factory=dict)
+    """``{gain: "lower" | "upper"}`` for the gains that ended on a bound
+    (:func:`~pinid.identification.gains_on_bound`); they have no standard error."""
 
     @property
     def converged(self) -> bool:
@@ -100,6 +111,21 @@ class IdentificationResult:
     informed: dict[str, Any] | None = None
     """The informed estimate before any NLP (:func:`~pinid.identification.informed_gains`'s
     summary: gains and diagnostics), when the starts were built from it."""
+    data_noise_deg: dict[str, float] | None = None
+    """White-noise level (deg) of each measured leg angle of the trial
+    (:func:`~pinid.identification.noise_level_deg`); None if unknown."""
+
+    @property
+    def data_noise_rms_deg(self) -> float | None:
+        """The trial's noise level over all six leg angles (deg), comparable to ``rms_deg``."""
+        return pooled_deg(self.data_noise_deg) if self.data_noise_deg else None
+
+    def fit_note(self) -> str | None:
+        """:func:`~pinid.identification.fit_note` of the best start against the data's noise."""
+        best, noise = self.best, self.data_noise_rms_deg
+        if best is None or noise is None:
+            return None
+        return fit_note(best.rms_deg, best.rms_per_joint_deg, noise)
 
     @property
     def best(self) -> StartResult | None:
@@ -148,6 +174,9 @@ class IdentificationResult:
                              "gain_std_percent": self.gain_std_percent()},
             "truth": {"gains": self.truth["gains"], "noise_deg": self.truth.get("noise_deg"),
                       "seed": self.truth.get("seed")} if self.truth.get("gains") else None,
+            "data_noise": {"rms_deg": self.data_noise_rms_deg,
+                           "per_joint_deg": self.data_noise_deg} if self.data_noise_deg
+            else None,
         }
 
     def save(self, path: str | os.PathLike) -> Path:
@@ -172,7 +201,11 @@ class IdentificationResult:
                          Participant.from_dict(data["participant"]) if data.get("participant")
                          else None, Formulation.from_dict(settings),
                          StartStrategy.from_dict(settings), data.get("starts_from", "given"),
-                         data.get("informed"))
+                         data.get("informed"),
+                         _data_noise(data.get("data_noise")))
+            for start, saved_start in zip(starts, data["starts"], strict=True):
+                if "gains_on_bound" not in saved_start:  # a file from before the flags
+                    _flag_bounds(start, result.formulation.gain_bounds)
         except (KeyError, TypeError) as error:
             raise InputError("result", f"is malformed ({error})",
                              "a file written by IdentificationResult.save") from None
@@ -194,10 +227,29 @@ class IdentificationResult:
         return cls.from_dict(data)
 
 
+def _data_noise(saved: Any) -> dict[str, float] | None:
+    if not saved:
+        return None
+    try:
+        return {str(name): float(value) for name, value in saved["per_joint_deg"].items()}
+    except ValueError:
+        raise InputError("data_noise", "holds a value that is not a number",
+                         "{rms_deg, per_joint_deg: {joint: deg}}") from None
+
+
+def _flag_bounds(start: StartResult, bounds: dict[str, tuple[float, float]]) -> None:
+    """Set a start's on-bound flags from its gains, and drop those gains' standard errors."""
+    start.gains_on_bound = gains_on_bound(start.gains, bounds)
+    for name in start.gains_on_bound:
+        if name in start.gain_standard_errors:
+            start.gain_standard_errors[name] = None
+
+
 def format_identification(result: IdentificationResult) -> str:
-    """The recovered gains ± their standard error from the noise alone, beside the truth
-    (when the trial has one) and the informed estimate the starts began from, one line per
-    gain; or which starts failed and how."""
+    """The best start's fit (overall and per joint) and gains, each ± its standard error from
+    the noise alone or "on lower/upper bound", beside the truth (when the trial has one) and
+    the informed estimate the starts began from; the data's noise level and a note when the
+    fit is far above it. Or which starts failed and how."""
     best = result.best
     informed = (result.informed or {}).get("gains") or {}
     if best is None:
@@ -214,12 +266,38 @@ def format_identification(result: IdentificationResult) -> str:
     for name in GAIN_NAMES:
         line = f"  {name:8s} {best.gains[name]:10.4g}"
         standard_error = best.gain_standard_errors.get(name)
-        line += (f" ± {standard_error:<8.2g}" if standard_error is not None
-                 else " ± on bound" if name in best.gain_standard_errors else "")
+        if name in best.gains_on_bound:
+            line += f" {'on ' + best.gains_on_bound[name] + ' bound':<15s}"
+        elif standard_error is not None:
+            line += f" {'± ' + format(standard_error, '.2g'):<15s}"
+        elif name in best.gain_standard_errors:  # not computed (e.g. a singular KKT matrix)
+            line += f" {'± n/a':<15s}"
         if name in truth:
             error = 100 * (best.gains[name] - truth[name]) / abs(truth[name])
             line += f"   truth {truth[name]:10.4g}   error {error:+6.2f} %"
         if name in informed:
             line += f"   informed {informed[name]:10.4g}"
-        lines.append(line)
+        lines.append(line.rstrip())
+    lines += _joint_table(best, result.data_noise_deg)
+    noise = result.data_noise_rms_deg
+    if noise is not None:
+        lines.append(f"data noise {noise:.2f}° (from the trial's differences of order "
+                     f"{NOISE_DIFFERENCE_ORDER})")
+    note = result.fit_note()
+    if note:
+        lines.append(note)
     return "\n".join(lines)
+
+
+def _joint_table(best: StartResult, noise_deg: dict[str, float] | None) -> list[str]:
+    """Rows R², RMS (deg) and the data's noise (deg) by leg joint (those known)."""
+    rows = [("R²", best.r2_per_joint, "8.4f"), ("RMS (°)", best.rms_per_joint_deg, "8.2f"),
+            ("noise (°)", noise_deg or {}, "8.2f")]
+    rows = [row for row in rows if row[1]]
+    if not rows:
+        return []
+    lines = ["  " + " " * 9 + "".join(f"{joint:>8s}" for joint in LEG_JOINTS)]
+    for label, values, spec in rows:
+        lines.append(f"  {label:9s}" + "".join(
+            format(values[j], spec) if j in values else f"{'n/a':>8s}" for j in LEG_JOINTS))
+    return lines

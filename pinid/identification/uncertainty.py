@@ -58,13 +58,14 @@ def _active(values: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndar
     return (lower == upper) | near(lower) | near(upper)
 
 
-def least_squares_covariance(nlp: NLP, x: np.ndarray, selected, residual_noise_std) -> np.ndarray:
+def least_squares_covariance(nlp: NLP, x: np.ndarray, selected, residual_noise_std,
+                             fixed=()) -> np.ndarray:
     """Covariance (raw units of x) of the ``selected`` entries of the estimate ``x``.
 
     ``nlp.residuals`` must hold r with f = Σ r² (+ terms without curvature);
     ``residual_noise_std`` is the standard deviation of the noise on each residual (scalar or
-    one per residual; 0 for rows that are priors rather than measurements). Selected entries
-    on a bound get zero variance.
+    one per residual; 0 for rows that are priors rather than measurements). Entries on a bound,
+    and the entries ``fixed`` (indices into x) counted as on one, get zero variance.
     """
     if nlp.residuals is None:
         raise InputError("nlp.residuals", "the NLP carries no residuals",
@@ -79,7 +80,10 @@ def least_squares_covariance(nlp: NLP, x: np.ndarray, selected, residual_noise_s
         g = np.array(_evaluate(nlp.g, nlp, x)).ravel()
         rows = np.flatnonzero(_active(g, nlp.lbg, nlp.ubg))
         constraint_rows.append(_jacobian(nlp.g, nlp, x)[rows, :])
-    on_bound = np.flatnonzero(_active(x, nlp.lbx, nlp.ubx))
+    fixed = np.asarray(fixed, int).ravel()
+    if fixed.size and (fixed.min() < 0 or fixed.max() >= n):
+        raise InputError("fixed", "holds indices outside x", f"0 to {n - 1}")
+    on_bound = np.union1d(np.flatnonzero(_active(x, nlp.lbx, nlp.ubx)), fixed)
     constraint_rows.append(sparse.csc_matrix(
         (np.ones(on_bound.size), (np.arange(on_bound.size), on_bound)), shape=(on_bound.size, n)))
     constraints = sparse.vstack(constraint_rows).tocsc()
@@ -108,20 +112,27 @@ def least_squares_covariance(nlp: NLP, x: np.ndarray, selected, residual_noise_s
 
 
 def gain_standard_errors(problem: ClosedLoopProblem, x_raw, noise_deg: float,
-                         measured: tuple[str, ...] = (TRACKING,)) -> dict[str, float | None]:
+                         measured: tuple[str, ...] = (TRACKING,),
+                         on_bound: tuple[str, ...] = ()) -> dict[str, float | None]:
     """Standard error of each identified gain (its own units) at the solution ``x_raw``.
 
     Linearised least squares (:func:`least_squares_covariance`): white noise of ``noise_deg``
     on every entry of the ``measured`` residual terms (by name; the others are priors), the
     states, torques and gains all free under the dynamics. It says how far the noise alone
-    can move each gain; a gain on its bound gets None.
+    can move each gain; a gain on its bound, or named in ``on_bound`` (held there), gets None.
     """
     if problem.least_squares is None:
         raise InputError("problem", "its objective has no residual terms",
                          "an identification problem")
+    unknown = sorted(set(on_bound) - set(GAIN_NAMES))
+    if unknown:
+        raise InputError("on_bound", f"names unknown gains {', '.join(unknown)}",
+                         ", ".join(GAIN_NAMES))
     index, scale = problem.variables.locate("gains")
     noise = problem.least_squares.noise({name: noise_deg for name in measured})
-    covariance = least_squares_covariance(problem.nlp, x_raw, index, noise)
+    covariance = least_squares_covariance(
+        problem.nlp, x_raw, index, noise,
+        fixed=[index[GAIN_NAMES.index(name)] for name in on_bound])
     errors = np.sqrt(np.clip(np.diag(covariance), 0.0, None)) * np.abs(scale)
     return {n: (float(e) if covariance[i, i] > 0 else None)
             for i, (n, e) in enumerate(zip(GAIN_NAMES, errors, strict=True))}

@@ -54,6 +54,14 @@ def default_gain_bounds() -> dict[str, tuple[float, float]]:
     return dict(GAIN_BOUNDS)
 
 
+def gains_on_bound(gains: dict[str, float],
+                   bounds: dict[str, tuple[float, float]]) -> dict[str, str]:
+    """``{gain: "lower" | "upper"}`` for the gains on one of their bounds (pinid's tolerance)."""
+    from pinid.identification.diagnostics import gains_on_bound as flags
+
+    return flags(gains, bounds)
+
+
 def participant(spec: ParticipantSpec):
     """pinid's Participant for a study participant (typed error on bad anthropometry)."""
     from pinid.anthropometry import Participant

@@ -96,7 +96,8 @@ def _paper_tables(results: StudyResults, index: Report) -> None:
     recovery = tables.recovery_table(results)
     if len(recovery):
         index.table("recovery", "Recovery of the true gains (best start of period 1, "
-                    "linearised standard errors)", recovery, digits=4, index=False)
+                    "linearised standard errors; on_bound: the gain ended on that bound and "
+                    "has none)", recovery, digits=4, index=False)
 
 
 def _trial_figures(results: StudyResults, index: Report, wanted: str | None) -> None:

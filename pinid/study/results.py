@@ -4,7 +4,9 @@
 if its task raised). ``trials``: one row per trial and period with the paper's statistics —
 the best start (lowest tracking RMS among converged starts), the similar best (converged, RMS
 within 5 % of the best; gait paper S4), their count, mean gains and the gains' standard
-deviation in percent of the mean.
+deviation in percent of the mean. ``bound_<gain>`` is "lower" or "upper" for a gain on that
+bound (its ``SE_<gain>`` then empty), found from the gains and the study's bounds for starts
+stored without the flags.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from . import pipeline
 from .spec import GAIN_NAMES, Study, load_study
 from .store import ResultStore
 
@@ -50,8 +53,12 @@ class StudyResults:
                         "cpu_time_s": data.get("cpu_time_s"),
                         "peak_memory_mb": data.get("peak_memory_mb")}
                 row |= {g: data["gains"].get(g) for g in GAIN_NAMES}
+                flags = data.get("gains_on_bound")
+                if flags is None:  # stored before the flags
+                    flags = pipeline.gains_on_bound(data["gains"], self.gain_bounds)
                 errors = data.get("gain_standard_errors") or {}
-                row |= {f"SE_{g}": errors.get(g) for g in GAIN_NAMES}
+                row |= {f"SE_{g}": None if g in flags else errors.get(g) for g in GAIN_NAMES}
+                row |= {f"bound_{g}": flags.get(g) for g in GAIN_NAMES}
             else:
                 failure = self.store.failure(task["key"])
                 row |= {"status": "error" if failure else "missing",
@@ -61,10 +68,15 @@ class StudyResults:
         numeric = ["rms_deg", "r2", "objective", "iterations", "wall_time_s", "cpu_time_s",
                    *GAIN_NAMES, *(f"SE_{g}" for g in GAIN_NAMES), "peak_memory_mb"]
         columns = ["trial_id", "participant", "sex", "speed_mps", "period", "start", "seed",
-                   "status", *numeric, "message", "key"]
+                   "status", *numeric, *(f"bound_{g}" for g in GAIN_NAMES), "message", "key"]
         frame = pd.DataFrame(rows).reindex(columns=columns)
         frame[numeric] = frame[numeric].apply(pd.to_numeric, errors="coerce")
         return frame
+
+    @cached_property
+    def gain_bounds(self) -> dict[str, tuple[float, float]]:
+        """The bounds of each gain the study's identification used."""
+        return {**pipeline.default_gain_bounds(), **self.study.gain_bounds}
 
     def _sex(self, participant: str) -> str:
         spec = self.study.participants.get(participant)
@@ -112,6 +124,7 @@ def _trial_row(group: pd.DataFrame) -> dict[str, Any]:
             "similar_best": len(similar)}
     row |= {g: best[g] for g in GAIN_NAMES}
     row |= {f"SE_{g}": best[f"SE_{g}"] for g in GAIN_NAMES}
+    row |= {f"bound_{g}": best[f"bound_{g}"] for g in GAIN_NAMES}
     for gain in GAIN_NAMES:
         values = similar[gain].to_numpy(float)
         row[f"mean_similar_{gain}"] = float(values.mean())

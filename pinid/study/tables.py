@@ -57,7 +57,8 @@ def table45_std_percent(results: StudyResults, gain: str) -> pd.DataFrame:
 
 def recovery_table(results: StudyResults, period: int = 1) -> pd.DataFrame:
     """Identified (best start) against true gains with the linearised standard errors, one
-    row per trial and gain where the truth is known."""
+    row per trial and gain where the truth is known. ``on_bound``: "lower" or "upper" for a
+    gain that ended on that bound, whose standard error (meaningless there) is left out."""
     rows = []
     trials = results.trials
     for _, row in trials[trials["period"] == period].iterrows():
@@ -66,14 +67,18 @@ def recovery_table(results: StudyResults, period: int = 1) -> pd.DataFrame:
             continue
         for gain in GAIN_NAMES:
             value, error = float(row[gain]), row[f"SE_{gain}"]
-            error = float(error) if error is not None and not pd.isna(error) else math.nan
+            bound = row.get(f"bound_{gain}")
+            bound = bound if isinstance(bound, str) else ""
+            error = (float(error) if not bound and error is not None and not pd.isna(error)
+                     else math.nan)
             rows.append({"trial_id": row["trial_id"], "gain": gain, "truth": truth[gain],
-                         "identified": value, "standard_error": error,
+                         "identified": value, "standard_error": error, "on_bound": bound,
                          "error_pct": 100 * (value - truth[gain]) / abs(truth[gain]),
                          "error_in_se": (value - truth[gain]) / error if error > 0
                          else math.nan})
     return pd.DataFrame(rows, columns=["trial_id", "gain", "truth", "identified",
-                                       "standard_error", "error_pct", "error_in_se"])
+                                       "standard_error", "on_bound", "error_pct",
+                                       "error_in_se"])
 
 
 def period_gains(results: StudyResults) -> pd.DataFrame:
