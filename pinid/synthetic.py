@@ -5,6 +5,11 @@
    band-limited belt-speed profile, solved by collocation to stay close to the periodic gait —
    a dynamically consistent motion produced by known gains;
 3. joint-angle noise, and gait events detected from the contact forces.
+
+By default the truth lies inside the identification's model class (Winter's body, pinid's contact
+model, knotted open-loop torques, white noise). ``body_spread``, the contact parameters,
+``torque_knot_interval=None`` and ``noise_correlation_s`` each move it out (the walker:
+:func:`walker_model`); the trial's participant stays the nominal one.
 """
 
 from __future__ import annotations

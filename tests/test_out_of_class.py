@@ -120,6 +120,19 @@ def test_settings_check_the_new_fields():
     assert SyntheticSettings().contact_stiffness_npm is None
 
 
+def test_a_given_periodic_gait_is_refused_for_another_walker(nominal_model):
+    from pinid.errors import InputError
+    from pinid.synthetic import make_synthetic_trial
+
+    with pytest.raises(InputError, match="periodic"):
+        make_synthetic_trial(nominal_model, BODY, 1.2, 2.0, contact_damping_spm=0.8,
+                             periodic=object())
+    for field, value in (("body_spread", 0.31), ("contact_damping_spm", 6.0),
+                         ("noise_correlation_s", float("nan"))):
+        with pytest.raises(InputError, match=field):
+            SyntheticSettings(**{field: value})
+
+
 SYNTH = ["synth", "--participant", "F1", "-o", "t.json"]
 BAD_OPTIONS = [
     (["--body-spread", "0.5"], "body_spread", "0 to 0.3"),
