@@ -195,13 +195,25 @@ def _swing_pd_torques(schedule: PhaseSchedule, controller: SwingController, q, v
 def _contact_bounds(schedule: PhaseSchedule, margin_bw: float, threshold_bw: float):
     """(lower, upper) of each leg's vertical load (body weights; right's N rows, then left's):
     at least ``margin_bw`` above ``threshold_bw`` at the schedule's contact nodes and as far
-    below it elsewhere."""
+    below it elsewhere; free at the nodes ``schedule.constrained`` leaves out."""
     lbg, ubg = [], []
     for side in ("r", "l"):
         on = schedule.contact[side]
-        lbg.append(np.where(on, threshold_bw + margin_bw, -np.inf))
-        ubg.append(np.where(on, np.inf, threshold_bw - margin_bw))
+        held = np.ones_like(on) if schedule.constrained is None else schedule.constrained[side]
+        lbg.append(np.where(on & held, threshold_bw + margin_bw, -np.inf))
+        ubg.append(np.where(~on & held, threshold_bw - margin_bw, np.inf))
     return lbg, ubg
+
+
+def vertical_loads_bw(model: GaitModel, q: np.ndarray, v: np.ndarray,
+                      belt_speed_mps: np.ndarray) -> np.ndarray:
+    """(2 × N) vertical contact load of the right and left leg (body weights) of a motion
+    (q, v: 9 × N)."""
+    q_sym, v_sym, belt = ca.SX.sym("q", NQ), ca.SX.sym("v", NQ), ca.SX.sym("belt")
+    loads = ca.Function("loads", [q_sym, v_sym, belt], [_vertical_loads(model, q_sym, v_sym,
+                                                                        belt)])
+    nodes = q.shape[1]
+    return np.array(loads.map(nodes)(q, v, np.asarray(belt_speed_mps, float)[None, :]))
 
 
 def _node_function(model: GaitModel, controller: SwingController, sides: tuple[str, ...],

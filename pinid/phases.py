@@ -45,6 +45,9 @@ class PhaseSchedule:
     progress: dict[str, np.ndarray]
     time_left_s: dict[str, np.ndarray]
     contact: dict[str, np.ndarray]
+    constrained: dict[str, np.ndarray] | None = None
+    """Per leg and node: does the closed loop hold the load to the phase there (None: at
+    every node)? See :func:`pinid.closed_loop.build_closed_loop_problem`."""
 
     def torque_active(self) -> np.ndarray:
         """(6 × N) mask of joints driven by open-loop torques (all but swing hip and knee)."""

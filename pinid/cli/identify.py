@@ -52,11 +52,12 @@ def formulation_from_args(args: argparse.Namespace):
 
     contact = {"contact_margin_bw": None} if args.no_contact_constraints else {}
     return Formulation(torque_knot_interval=args.torque_knots,
-                       torque_knots_at_phase_changes=args.phase_knots, **contact)
+                       torque_knots_at_phase_changes=args.phase_knots,
+                       contact_rows=args.contact_rows, **contact)
 
 
 def add_parser(subcommands) -> argparse.ArgumentParser:
-    from ..identification.formulation import Formulation
+    from ..identification.formulation import CONTACT_ROWS, Formulation
 
     parser = subcommands.add_parser("identify", help="identify controller gains from a trial")
     parser.add_argument("trial", metavar="TRIAL", help="a pinid trial file")
@@ -80,6 +81,9 @@ def add_parser(subcommands) -> argparse.ArgumentParser:
     parser.add_argument("--no-contact-constraints", action="store_true",
                         help="drop the contact-phase constraints (the paper's problem); "
                              "without this flag: " + field_help(Formulation, "contact_margin_bw"))
+    parser.add_argument("--contact-rows", choices=CONTACT_ROWS,
+                        default=default(Formulation, "contact_rows"),
+                        help=field_help(Formulation, "contact_rows"))
     parser.add_argument("--full-solve", action="store_true",
                         help="IPOPT: solve every stage to tol in one solve, without the stop "
                              "at the acceptable level and the polish from there (slower)")

@@ -22,6 +22,9 @@ LEG_ROWS: tuple[int, ...] = tuple(COORDINATES.index(name) for name in LEG_JOINTS
 """Rows of the six leg joint angles in q."""
 
 
+CONTACT_ROWS: tuple[str, ...] = ("all", "agreeing")
+
+
 def _range_error(name: str, value, expected: str) -> InputError:
     return InputError(name, f"{value} is out of range", expected)
 
@@ -52,6 +55,10 @@ class Formulation:
         "margin (body weights) by which each leg's vertical model load stays above the "
         "contact threshold at the trial's stance nodes and below it in swing; None: "
         "no contact constraints (the paper's problem)")
+    contact_rows: str = setting("all",
+        "where the contact constraints hold: 'all' nodes, or only the nodes where the "
+        "open-loop fit of stage 0 already has the trial's phase ('agreeing'; measured data, "
+        "whose feet the model's heel and toe points do not match everywhere)")
     contact_threshold_bw: float = setting(CONTACT_THRESHOLD_BW,
         "vertical load (body weights) separating contact from swing, as in the event "
         "detection")
@@ -74,6 +81,9 @@ class Formulation:
         if self.contact_margin_bw is not None and not 0 <= self.contact_margin_bw <= 0.04:
             raise _range_error("contact_margin_bw", self.contact_margin_bw,
                                "0 to 0.04 body weights, or None")
+        if self.contact_rows not in CONTACT_ROWS:
+            raise InputError("contact_rows", f"{self.contact_rows!r} is unknown",
+                             " or ".join(CONTACT_ROWS))
         if not 0 < self.contact_threshold_bw <= 0.5:
             raise _range_error("contact_threshold_bw", self.contact_threshold_bw,
                                "0 to 0.5 body weights")

@@ -17,11 +17,11 @@ import numpy as np
 
 from backends import Backend
 
-from ..closed_loop import ClosedLoopProblem
+from ..closed_loop import ClosedLoopProblem, vertical_loads_bw
 from ..errors import InputError
 from ..gains import GAIN_NAMES, Gains
 from ..model import GaitModel
-from ..phases import phase_schedule
+from ..phases import PhaseSchedule, phase_schedule
 from ..settings import known_fields, setting
 from ..swing_path import SwingPath
 from ..trial import Trial
@@ -134,7 +134,7 @@ def held_gains(problem: ClosedLoopProblem) -> ClosedLoopProblem:
 def staged_start(trial: Trial, smooth: Trial, model: GaitModel, swing_path: SwingPath,
                  initial_gains: Gains, guess, formulation: Formulation, strategy: StartStrategy,
                  backend: str | Backend):
-    """(q, v, τ, stage iterations): ``guess`` (q, v, τ) after stage 0 and (with
+    """(q, v, τ, stage iterations, schedule): ``guess`` (q, v, τ) after stage 0 and (with
     ``strategy.fixed_gain_stage``) the closed loop with the gains fixed at ``initial_gains``.
 
     Stage 0: every joint open-loop with smooth per-node torques, tracking every measured
@@ -142,7 +142,10 @@ def staged_start(trial: Trial, smooth: Trial, model: GaitModel, swing_path: Swin
     smooth, dynamically consistent motion close to the data (a guess that follows the raw
     data sends the first Newton steps into poor local minima). It has no
     contact constraints: they make this stage's touchdowns worse, not better. A stage that
-    fails leaves the guess as it was.
+    fails leaves the guess as it was. With ``formulation.contact_rows == "agreeing"`` the
+    later stages hold the contact constraints only at the nodes where stage 0's load already
+    has the trial's phase (:func:`agreeing_schedule`); the schedule they use is returned
+    last.
     """
     backend = identification_backend(backend)
     q, v, tau = guess
@@ -158,13 +161,27 @@ def staged_start(trial: Trial, smooth: Trial, model: GaitModel, swing_path: Swin
         smooth, model, swing_path, stage0, q, v, tau, gains=initial_gains, schedule=open_loop), 0)
     if staged is not None:
         q, v, tau = staged["q"], staged["v"], staged["tau_total"]
+    if formulation.contact_rows == "agreeing" and formulation.contact_margin_bw is not None:
+        schedule = agreeing_schedule(schedule, model, q, v, trial.belt_speed_mps,
+                                     formulation.contact_threshold_bw)
     if strategy.fixed_gain_stage:
         staged, iterations = _stage_result(backend, held_gains(closed_loop_problem(
-            trial, model, swing_path, formulation, q, v, tau, gain_guess=initial_gains)),
-            iterations)
+            trial, model, swing_path, formulation, q, v, tau, gain_guess=initial_gains,
+            schedule=schedule)), iterations)
         if staged is not None:
             q, v, tau = staged["q"], staged["v"], staged["tau_total"]
-    return q, v, tau, iterations
+    return q, v, tau, iterations, schedule
+
+
+def agreeing_schedule(schedule: PhaseSchedule, model: GaitModel, q: np.ndarray, v: np.ndarray,
+                      belt_speed_mps: np.ndarray, threshold_bw: float) -> PhaseSchedule:
+    """``schedule`` with its contact constraints only at the nodes where the motion (q, v:
+    9 × N) already has the schedule's phase (load above ``threshold_bw`` in contact, below
+    it in swing)."""
+    loads = vertical_loads_bw(model, q, v, belt_speed_mps)
+    constrained = {side: (loads[i] > threshold_bw) == schedule.contact[side]
+                   for i, side in enumerate(("r", "l"))}
+    return dataclasses.replace(schedule, constrained=constrained)
 
 
 def identification_problem(trial: Trial, model: GaitModel, swing_path: SwingPath,
@@ -193,11 +210,12 @@ def identification_problem(trial: Trial, model: GaitModel, swing_path: SwingPath
     smooth = dataclasses.replace(trial, q=lowpass(trial.q, trial.sample_rate_hz,
                                                   strategy.stage0_cutoff_hz))
     guess = initial_guess(smooth, model, rng, strategy.state_perturbation_deg)
-    iterations = 0
+    iterations, schedule = 0, None
     if strategy.homotopy:
         tracked = trial if strategy.stage0_tracks_raw else smooth
-        *guess, iterations = staged_start(trial, tracked, model, swing_path, initial_gains,
-                                          guess, formulation, strategy, backend)
+        *guess, iterations, schedule = staged_start(trial, tracked, model, swing_path,
+                                                    initial_gains, guess, formulation, strategy,
+                                                    backend)
     problem = closed_loop_problem(trial, model, swing_path, formulation, *guess,
-                                  gain_guess=initial_gains)
+                                  gain_guess=initial_gains, schedule=schedule)
     return problem, initial_gains, iterations
