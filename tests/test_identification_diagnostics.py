@@ -37,9 +37,9 @@ def _gait_like(seconds=10.0, rate_hz=50.0, seed=0) -> tuple[np.ndarray, np.ndarr
 
 
 def test_gains_on_bound_name_the_bound_within_the_tolerance():
-    gains = Gains(P1=5.0, P2=0.85, Kp_hip=500.0 + 0.4, Kd_hip=150.0, Kp_knee=5000.0 - 0.46,
-                  Kd_knee=100.0 + 0.05).to_dict()
-    # within 1e-4 of the range: Kp_hip 0.4 of 0.45, Kd_knee 0.05 of 0.09; Kp_knee 0.46 is not
+    gains = Gains(P1=5.0, P2=0.85, Kp_hip=500.0 + 4.0, Kd_hip=150.0, Kp_knee=5000.0 - 4.6,
+                  Kd_knee=100.0 + 0.8).to_dict()
+    # within 1e-3 of the range: Kp_hip 4 of 4.5, Kd_knee 0.8 of 0.9; Kp_knee 4.6 is not
     assert gains_on_bound(gains, GAIN_BOUNDS) == {"P1": "upper", "Kp_hip": "lower",
                                                    "Kd_knee": "lower"}
     assert gains_on_bound(gains, GAIN_BOUNDS, tolerance=0.0) == {"P1": "upper"}
@@ -110,7 +110,9 @@ def test_fit_note_speaks_only_far_above_the_noise():
         "the model does not explain the motion to the noise level")
     assert fit_note(0.9, per_joint, 0.5) is None  # within 2× the noise
     assert fit_note(1.1, per_joint, 0.5, factor=3.0) is None
-    assert "below 0.05°: smoothed data?" in fit_note(0.6, per_joint, 0.001)
+    assert fit_note(0.6, per_joint, 0.001).startswith(
+        "note: the fit's RMS 0.60° is over 12× the data's noise, below 0.05° as if low-passed "
+        "(worst: l_knee 4.10°)")
     assert fit_note(0.08, per_joint, 0.001) is None  # the floor: no note on a near-exact fit
     assert fit_note(float("nan"), per_joint, 0.5) is None
     with pytest.raises(InputError, match="factor"):

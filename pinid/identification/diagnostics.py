@@ -18,7 +18,7 @@ from ..conventions import LEG_JOINTS
 from ..errors import InputError
 from ..gains import GAIN_NAMES
 
-BOUND_TOLERANCE = 1e-4
+BOUND_TOLERANCE = 1e-3
 """A gain within this fraction of its bounds' range of a bound is on that bound."""
 
 NOISE_DIFFERENCE_ORDER = 3
@@ -28,7 +28,7 @@ NOISE_FACTOR = 2.0
 """:func:`fit_note` speaks when the fit's RMS exceeds this multiple of the data's noise."""
 
 NOISE_FLOOR_DEG = 0.05
-"""Noise estimates below this (deg) are taken as this: smoothed or noise-free data."""
+"""Noise estimates below this (deg) are taken as this: low-passed or noise-free data."""
 
 _MAD_TO_SD = 1.482602218505602
 """Standard deviation of a normal variable over its median absolute deviation."""
@@ -112,8 +112,8 @@ def fit_note(rms_deg: float, rms_per_joint_deg: dict[str, float], noise_deg: flo
     if noise_deg >= NOISE_FLOOR_DEG:
         against = f"{rms_deg / level:.1f}× the data's noise {noise_deg:.2f}°"
     else:
-        against = (f"over {rms_deg / level:.0f}× the data's noise (below "
-                   f"{NOISE_FLOOR_DEG:.2f}°: smoothed data?)")
+        against = (f"over {rms_deg / level:.0f}× the data's noise, below "
+                   f"{NOISE_FLOOR_DEG:.2f}° as if low-passed")
     worst = ""
     if rms_per_joint_deg:
         joint = max(rms_per_joint_deg, key=rms_per_joint_deg.get)
