@@ -8,11 +8,12 @@ from pathlib import Path
 
 def add_import_parser(subparsers) -> None:
     """``pinid import moore`` and ``pinid import table``: measured data → a pinid trial file."""
-    from . import table
+    from . import c3d, table
 
     command = subparsers.add_parser("import", help="convert measured data into a pinid trial")
     formats = command.add_subparsers(dest="format", required=True, metavar="FORMAT")
     table.add_import_format(formats)
+    c3d.add_import_format(formats)
     moore = formats.add_parser(
         "moore", help="a trial folder of the Moore, Hnat & van den Bogert 2015 data set",
         description="Read T020/ (mocap-020.txt, record-020.txt, meta-020.yml) into a pinid "

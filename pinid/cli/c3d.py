@@ -1,0 +1,51 @@
+"""``pinid import c3d FILE --markers MAP.toml``: a C3D file → a pinid trial."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_import_format(formats) -> None:
+    """Register ``c3d`` under ``pinid import``."""
+    c3d = formats.add_parser(
+        "c3d", help="a C3D file (markers, force plates, events) through a marker map",
+        description="Read markers, force plates and events of a C3D file (with ezc3d) into a "
+        "pinid trial: joint angles and pelvis position in the sagittal plane of the walking "
+        "direction, belt speed 0 (overground), events from the file's EVENT group or else the "
+        "plates and markers. The marker map format is documented in pinid/io/c3d.py; maps "
+        "for common marker sets are in examples/maps/.")
+    c3d.add_argument("file", metavar="FILE", help="the C3D file")
+    c3d.add_argument("--markers", required=True, metavar="MAP.toml", dest="map_file",
+                     help="the marker map")
+    c3d.add_argument("--start", type=float, metavar="S",
+                     help="window start in the file's time (s; default: the longest stretch "
+                          "in which every mapped marker is seen)")
+    c3d.add_argument("--duration", type=float, metavar="S", help="window length (s)")
+    c3d.add_argument("--mass", type=float, metavar="KG",
+                     help="body mass (default: the file's PROCESSING Bodymass)")
+    c3d.add_argument("--height", type=float, metavar="M",
+                     help="body height (default: the file's PROCESSING Height)")
+    c3d.add_argument("--rate", type=float, default=50.0, metavar="HZ",
+                     help="sample rate of the trial (default 50 Hz, the identification's)")
+    c3d.add_argument("--max-gap", type=float, default=0.1, metavar="S",
+                     help="longest marker gap to fill (default 0.1 s)")
+    c3d.add_argument("--events-from", choices=("auto", "plates"), default="auto",
+                     help="auto: the file's EVENT group if any, else plates and markers "
+                          "(default); plates: ignore the EVENT group")
+    c3d.add_argument("--name", help="trial name (default: the file's stem)")
+    c3d.add_argument("-o", "--output", required=True, metavar="FILE", help="trial file")
+    c3d.set_defaults(func=run_import)
+
+
+def run_import(args: argparse.Namespace) -> int:
+    from ..io.c3d import load_marker_map, read_c3d_trial
+    from ..io.paths import check_output_file
+    from ..trial import save_trial
+
+    check_output_file(args.output, "output")
+    imported = read_c3d_trial(args.file, load_marker_map(args.map_file), args.start,
+                              args.duration, args.mass, args.height, args.rate, args.max_gap,
+                              args.name, args.events_from)
+    print(imported.summary())
+    print(f"wrote {save_trial(imported.trial, args.output)}")
+    return 0
