@@ -26,7 +26,8 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     # benchmark builds the identification NLP for bench/, so it sits with identification.
     ("pinid.identification", "pinid.uncertainty", "pinid.benchmark"),
     ("pinid.replay", "pinid._meshcat_server", "pinid.io.moore", "pinid.io.moore_export",
-     "pinid.io.moore_files", "pinid.io.table", "pinid.io.c3d"),
+     "pinid.io.moore_files", "pinid.io.table", "pinid.io.c3d",
+     "pinid.io.c3d_export"),
     ("pinid.slip",),
     ("pinid.study", "pinid.cli", "pinid"),
 )

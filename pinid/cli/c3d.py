@@ -1,4 +1,4 @@
-"""``pinid import c3d FILE --markers MAP.toml``: a C3D file → a pinid trial."""
+"""``pinid import c3d FILE --markers MAP.toml`` and ``pinid export c3d TRIAL FILE``."""
 
 from __future__ import annotations
 
@@ -48,4 +48,30 @@ def run_import(args: argparse.Namespace) -> int:
                               args.name, args.events_from)
     print(imported.summary())
     print(f"wrote {save_trial(imported.trial, args.output)}")
+    return 0
+
+
+def add_export_format(formats) -> None:
+    """Register ``c3d`` under ``pinid export``."""
+    c3d = formats.add_parser(
+        "c3d", help="as a C3D file (markers, events, body mass and height)",
+        description="Write a pinid trial as a C3D file: markers by the model's forward "
+        "kinematics (examples/maps/pinid_export.toml maps them back), moved forward by the "
+        "belt's travel; heel strikes and toe-offs in the EVENT group; mass and height in "
+        "PROCESSING.")
+    c3d.add_argument("trial", metavar="TRIAL", help="a pinid trial file")
+    c3d.add_argument("output", metavar="FILE", help="the C3D file to write")
+    c3d.set_defaults(func=run_export)
+
+
+def run_export(args: argparse.Namespace) -> int:
+    from ..io.c3d_export import write_c3d_trial
+    from ..io.paths import check_output_file
+    from ..trial import load_trial
+
+    check_output_file(args.output, "output")
+    trial = load_trial(args.trial)
+    written = write_c3d_trial(trial, args.output)
+    print(f"wrote {written} ({trial.duration_s:.1f} s of {trial.name}, "
+          f"{trial.sample_rate_hz:.0f} Hz)")
     return 0

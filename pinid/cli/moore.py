@@ -56,8 +56,11 @@ def run_import(args: argparse.Namespace) -> int:
 
 def add_export_parser(subparsers) -> None:
     """``pinid export moore``: any pinid trial → a Moore (2015) trial folder."""
+    from . import c3d
+
     command = subparsers.add_parser("export", help="write a pinid trial in another format")
     formats = command.add_subparsers(dest="format", required=True, metavar="FORMAT")
+    c3d.add_export_format(formats)
     moore = formats.add_parser(
         "moore", help="as a trial folder of the Moore 2015 data set",
         description="Write DIR/T020/ (mocap, record, meta) from a pinid trial: markers by the "

@@ -177,6 +177,32 @@ def _file_events(parameters: dict) -> dict[str, GaitEvents] | None:
     return {s: GaitEvents(np.unique(leg["hs"]), np.unique(leg["to"])) for s, leg in found.items()}
 
 
+def _check_complete(path: Path) -> None:
+    """Raise :class:`C3DError` if the file is shorter than its header's frames need."""
+    import struct
+
+    data = path.read_bytes()[:512]
+    if len(data) < 512:
+        raise C3DError("file", f"{path.name} is truncated ({len(data)} bytes)", "a C3D file")
+    parameter_block = data[0]
+    with path.open("rb") as handle:
+        handle.seek(512 * (parameter_block - 1) + 3)
+        processor = handle.read(1)
+    if processor != b"T":  # 84: Intel (little-endian); DEC and MIPS files are not checked
+        return
+    points, analogs, first, last = struct.unpack("<4H", data[2:10])
+    scale = struct.unpack("<f", data[12:16])[0]
+    data_start = struct.unpack("<H", data[16:18])[0]
+    if last >= 65535 or last < first:
+        return
+    frame_bytes = (4 * points + analogs) * (4 if scale < 0 else 2)
+    needed = 512 * (data_start - 1) + (last - first + 1) * frame_bytes
+    size = path.stat().st_size
+    if size < needed:
+        raise C3DError("file", f"{path.name} is truncated ({size} bytes; its header's "
+                       f"{last - first + 1} frames need {needed})", "a complete C3D file")
+
+
 def read_c3d(path: str | os.PathLike) -> C3DContent:
     """Markers, force plates (ezc3d's platform filter), events and subject of a C3D file."""
     import ezc3d
@@ -188,6 +214,7 @@ def read_c3d(path: str | os.PathLike) -> C3DContent:
         head = handle.read(2)
     if len(head) < 2 or head[1] != 0x50:
         raise C3DError("file", f"{path.name} is not a C3D file (no C3D header)", "a C3D file")
+    _check_complete(path)
     try:
         c3d = ezc3d.c3d(str(path), extract_forceplat_data=True)
     except Exception as error:  # ezc3d raises plain RuntimeError/IndexError on bad files

@@ -1,0 +1,130 @@
+"""``pinid import c3d`` / ``export c3d``: an excerpt of OpenSim's walking5.c3d reads as a
+plausible overground walking trial; a synthetic trial round-trips through a C3D file; bad files
+and maps get one-line errors naming the field or label."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from _walking import walking_trial
+
+from pinid.cli import main
+from pinid.errors import InputError
+from pinid.io.c3d import load_marker_map, marker_map_from_dict, read_c3d_trial
+from pinid.io.c3d_export import belt_travel_m, write_c3d_trial
+from pinid.trial import Trial, load_trial
+
+REPO = Path(__file__).resolve().parent.parent
+WALKING5 = REPO / "tests" / "data" / "walking5_excerpt.c3d"
+MAPS = REPO / "examples" / "maps"
+
+
+@pytest.fixture(scope="module")
+def walking5():
+    return read_c3d_trial(WALKING5, load_marker_map(MAPS / "opensim_walking.toml"),
+                          mass_kg=72.0, height_m=1.8)
+
+
+@pytest.fixture(scope="module")
+def walking() -> Trial:
+    return walking_trial()
+
+
+def test_walking5_excerpt_is_a_walking_trial(walking5):
+    trial = walking5.trial
+    deg = np.degrees(trial.q[:, 2:])
+    hip, knee, ankle = deg[:, [1, 4]], deg[:, [2, 5]], deg[:, [3, 6]]
+    assert np.all(np.abs(deg[:, 0]) < 10)                      # trunk near upright
+    assert -25 < hip.min() < -5 and 20 < hip.max() < 40         # extension to flexion
+    assert -5 < knee.min() < 10 and 60 < knee.max() < 80         # swing knee flexion
+    assert -30 < ankle.min() < 0 and 10 < ankle.max() < 35       # push-off plantarflexion
+    assert trial.q[-1, 0] - trial.q[0, 0] > 2.5                  # overground, forward
+    assert np.ptp(trial.q[:, 1]) < 0.1 and 0.8 < trial.q[:, 1].mean() < 1.1
+    assert np.all(trial.belt_speed_mps == 0) and trial.unmeasured == ()
+    assert walking5.plates_hit == 2 and "plates" in walking5.event_source
+    for side in "rl":
+        events = trial.events[side]
+        assert len(events.heel_strike_s) == 2 and len(events.toe_off_s) == 2
+    # the legs alternate: each heel strike of one leg falls between two of the other's
+    strikes = sorted([(t, s) for s in "rl" for t in trial.events[s].heel_strike_s])
+    assert [s for _, s in strikes] == ["l", "r", "l", "r"]
+    assert 1.7 < walking5.window_s[1] - walking5.window_s[0] < 1.9
+
+
+def test_map_naming_a_missing_label_is_refused(tmp_path):
+    text = (MAPS / "opensim_walking.toml").read_text().replace('"RKJC"', '"RKNEE_X"')
+    path = tmp_path / "map.toml"
+    path.write_text(text)
+    with pytest.raises(InputError, match="RKNEE_X"):
+        read_c3d_trial(WALKING5, load_marker_map(path), mass_kg=72.0, height_m=1.8)
+
+
+def test_bad_maps_name_the_field():
+    legs = {s: {"hip": "A", "knee": "B", "ankle": "C", "heel": "D", "toe": "E"}
+            for s in ("right", "left")}
+    with pytest.raises(InputError, match="left.toe"):
+        marker_map_from_dict({**legs, "left": {k: v for k, v in legs["left"].items()
+                                                if k != "toe"}})
+    with pytest.raises(InputError, match="right.elbow"):
+        marker_map_from_dict({**legs, "right": {**legs["right"], "elbow": "X"}})
+    unmeasured = marker_map_from_dict(legs)
+    assert not unmeasured.trunk_measured
+
+
+def test_bad_files_and_missing_body(tmp_path, capsys):
+    not_c3d = tmp_path / "notes.c3d"
+    not_c3d.write_text("not a c3d file\n")
+    truncated = tmp_path / "truncated.c3d"
+    truncated.write_bytes(WALKING5.read_bytes()[:5000])
+    markers = str(MAPS / "opensim_walking.toml")
+    out = str(tmp_path / "t.json")
+    for path, expected in ((not_c3d, "not a C3D file"), (truncated, "truncated"),
+                           (WALKING5, "mass_kg")):
+        code = main(["import", "c3d", str(path), "--markers", markers, "--height", "1.8",
+                     "-o", out])
+        err = capsys.readouterr().err.strip()
+        assert code == 2 and expected in err and len(err.splitlines()) == 1
+    code = main(["import", "c3d", str(WALKING5), "--markers", markers, "--mass", "72",
+                 "--height", "1.8", "--start", "1.72", "--duration", "1.5", "-o", out])
+    err = capsys.readouterr().err
+    assert code == 2 and "RHJC" in err and "unseen" in err
+
+
+def test_cli_import_writes_a_trial(tmp_path, capsys):
+    out = tmp_path / "walking5.json"
+    code = main(["import", "c3d", str(WALKING5), "--markers", str(MAPS / "opensim_walking.toml"),
+                 "--mass", "72", "--height", "1.8", "-o", str(out)])
+    assert code == 0
+    printed = capsys.readouterr().out
+    assert "plates hit: 2 of 2" in printed and "labels used: RHJC" in printed
+    trial = load_trial(out)
+    assert trial.participant.mass_kg == 72.0 and len(trial.time_s) == 90
+
+
+def test_synthetic_round_trip(walking, tmp_path):
+    path = write_c3d_trial(walking, tmp_path / "synthetic.c3d")
+    back = read_c3d_trial(path, load_marker_map(MAPS / "pinid_export.toml"),
+                          rate_hz=walking.sample_rate_hz).trial
+    assert back.q.shape == walking.q.shape
+    angles = np.degrees(back.q[:, 2:] - walking.q[:, 2:])
+    assert np.sqrt(np.mean(angles ** 2, axis=0)).max() < 0.3 and np.abs(angles).max() < 0.5
+    assert np.abs(back.q[:, 1] - walking.q[:, 1]).max() < 0.003
+    assert np.abs(back.q[:, 0] - walking.q[:, 0] - belt_travel_m(walking)).max() < 0.003
+    step = 1.0 / walking.sample_rate_hz
+    for side in "rl":
+        for kind in ("heel_strike_s", "toe_off_s"):
+            ours, theirs = getattr(back.events[side], kind), getattr(walking.events[side], kind)
+            assert len(ours) == len(theirs) and np.abs(ours - theirs).max() < step
+    assert back.participant.mass_kg == pytest.approx(walking.participant.mass_kg)
+    assert back.participant.height_m == pytest.approx(walking.participant.height_m)
+
+
+def test_cli_export_c3d(walking, tmp_path, capsys):
+    from pinid.trial import save_trial
+
+    trial_file = save_trial(walking, tmp_path / "walking.json")
+    out = tmp_path / "walking.c3d"
+    assert main(["export", "c3d", str(trial_file), str(out)]) == 0
+    assert "wrote" in capsys.readouterr().out and out.stat().st_size > 1000
