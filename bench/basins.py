@@ -42,7 +42,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from backends import Backend  # noqa: E402
 from pinid import Participant  # noqa: E402
 from pinid.benchmark import cache_dir  # noqa: E402
-from pinid.gains import GAIN_BOUNDS, GAIN_NAMES, Gains, unrecovered_gains  # noqa: E402
+from pinid.gains import (  # noqa: E402
+    GAIN_BOUNDS,
+    GAIN_NAMES,
+    PAPER_GAIN_BOUNDS,
+    Gains,
+    unrecovered_gains,
+)
 from pinid.identification import (  # noqa: E402
     Formulation,
     expected_standard_errors,
@@ -93,9 +99,11 @@ class TrialCase:
     informed_time_s: float
     expected_errors: dict[str, float | None]
     starts: list[dict] = field(default_factory=list)
+    bounds: dict = field(default_factory=lambda: dict(GAIN_BOUNDS))
 
 
-def make_case(spec: str, duration_s: float, seed: int, phase_knots: bool = False) -> TrialCase:
+def make_case(spec: str, duration_s: float, seed: int, phase_knots: bool = False,
+              bounds: dict | None = None) -> TrialCase:
     """The (cached) synthetic trial of ``height:mass:speed`` and its informed start."""
     height, mass, speed = (float(x) for x in spec.split(":"))
     participant = Participant(height, mass, f"B{height:.2f}_{mass:.0f}")
@@ -115,10 +123,10 @@ def make_case(spec: str, duration_s: float, seed: int, phase_knots: bool = False
     rows = list(range(3, 9))
     _, truth_rms, _ = fit_metrics(np.asarray(trial.truth["q"])[:, rows], trial.q[:, rows])
     start = time.perf_counter()
-    informed = informed_gains(trial, model, swing_path)
+    informed = informed_gains(trial, model, swing_path, gain_bounds=bounds)
     informed_time_s = time.perf_counter() - start
     return TrialCase(spec, trial, model, swing_path, truth_rms, informed, informed_time_s,
-                     expected_standard_errors(trial, model))
+                     expected_standard_errors(trial, model), bounds=bounds or GAIN_BOUNDS)
 
 
 def start_gains(case: TrialCase, strategy: str, count: int, seed: int) -> list[Gains | None]:
@@ -130,7 +138,7 @@ def start_gains(case: TrialCase, strategy: str, count: int, seed: int) -> list[G
         return [truth] * min(count, 1)
     if strategy == "wrong":
         return [Gains.from_array(truth.to_array() * np.array(f)) for f in WRONG_FACTORS[:count]]
-    return perturbed_gains(case.informed.gains, count, seed, GAIN_BOUNDS)
+    return perturbed_gains(case.informed.gains, count, seed, case.bounds)
 
 
 def recovered(start: dict, case: TrialCase) -> bool:
@@ -139,7 +147,8 @@ def recovered(start: dict, case: TrialCase) -> bool:
     its RMS and passed a poor minimum at RMS 1.16° on the 1.6-m/s trial)."""
     if not start["gains"] or start["status"] != "converged":
         return False
-    return not unrecovered_gains(start["gains"], case.expected_errors, case.trial.truth["gains"])
+    return not unrecovered_gains(start["gains"], case.expected_errors, case.trial.truth["gains"],
+                                 case.bounds)
 
 
 def run_start(case: TrialCase, strategy: str, seed: int, gains: Gains | None,
@@ -221,12 +230,17 @@ def main() -> None:
                         default=Formulation().torque_knots_at_phase_changes,
                         help="torque knots also at the phase changes (synthesis and "
                              "identification; default %(default)s)")
+    parser.add_argument("--gain-bounds", choices=("pinid", "paper"), default="pinid",
+                        help="the identification's gain bounds: pinid's (PD gains from 1) or "
+                             "the gait paper's (Kp from 500, Kd from 100)")
     args = parser.parse_args()
     from tqdm import tqdm
 
-    cases = [make_case(spec, args.duration, args.seed, args.phase_knots)
+    bounds = dict(PAPER_GAIN_BOUNDS if args.gain_bounds == "paper" else GAIN_BOUNDS)
+    cases = [make_case(spec, args.duration, args.seed, args.phase_knots, bounds)
              for spec in args.trials]
-    formulation = Formulation(torque_knots_at_phase_changes=args.phase_knots)
+    formulation = Formulation(torque_knots_at_phase_changes=args.phase_knots,
+                              gain_bounds=bounds)
     jobs = [(case, strategy, seed, gains) for case in cases for strategy in args.strategies
             for seed, gains in enumerate(start_gains(case, strategy, args.starts, args.seed),
                                          start=1)]

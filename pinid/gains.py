@@ -13,13 +13,21 @@ from .errors import InputError, check_number
 GAIN_NAMES: tuple[str, ...] = ("P1", "P2", "Kp_hip", "Kd_hip", "Kp_knee", "Kd_knee")
 GAIN_UNITS: dict[str, str] = {"P1": "-", "P2": "-", "Kp_hip": "N m/rad", "Kd_hip": "N m s/rad",
                               "Kp_knee": "N m/rad", "Kd_knee": "N m s/rad"}
-GAIN_BOUNDS: dict[str, tuple[float, float]] = {
+PAPER_GAIN_BOUNDS: dict[str, tuple[float, float]] = {
     "P1": (-5.0, 5.0), "P2": (-5.0, 5.0),
     "Kp_hip": (500.0, 5000.0), "Kd_hip": (100.0, 1000.0),
     "Kp_knee": (500.0, 5000.0), "Kd_knee": (100.0, 1000.0),
 }
-"""Gain bounds of the gait paper's identification code; the defaults of
-:class:`pinid.identification.Formulation`."""
+"""Gain bounds of the gait paper's identification code."""
+GAIN_BOUNDS: dict[str, tuple[float, float]] = {
+    "P1": (-5.0, 5.0), "P2": (-5.0, 5.0),
+    "Kp_hip": (1.0, 5000.0), "Kd_hip": (1.0, 1000.0),
+    "Kp_knee": (1.0, 5000.0), "Kd_knee": (1.0, 1000.0),
+}
+"""pinid's gain bounds, the defaults of :class:`pinid.identification.Formulation`: the
+paper's upper bounds, but PD gains down to 1 (N m/rad, N m s/rad). Measured swing legs are
+nearly passive: on measured walking the paper's lower bounds (500, 100) hold three of the
+four PD gains on them and cost the fit most of what the model could explain."""
 
 
 GAIN_LIMITS: dict[str, tuple[float, float]] = {

@@ -8,7 +8,7 @@ import pytest
 
 from pinid.conventions import LEG_JOINTS
 from pinid.errors import InputError
-from pinid.gains import GAIN_BOUNDS, GAIN_NAMES, Gains
+from pinid.gains import GAIN_NAMES, PAPER_GAIN_BOUNDS, Gains
 from pinid.identification import (
     IdentificationResult,
     StartResult,
@@ -40,13 +40,13 @@ def test_gains_on_bound_name_the_bound_within_the_tolerance():
     gains = Gains(P1=5.0, P2=0.85, Kp_hip=500.0 + 4.0, Kd_hip=150.0, Kp_knee=5000.0 - 4.6,
                   Kd_knee=100.0 + 0.8).to_dict()
     # within 1e-3 of the range: Kp_hip 4 of 4.5, Kd_knee 0.8 of 0.9; Kp_knee 4.6 is not
-    assert gains_on_bound(gains, GAIN_BOUNDS) == {"P1": "upper", "Kp_hip": "lower",
+    assert gains_on_bound(gains, PAPER_GAIN_BOUNDS) == {"P1": "upper", "Kp_hip": "lower",
                                                    "Kd_knee": "lower"}
-    assert gains_on_bound(gains, GAIN_BOUNDS, tolerance=0.0) == {"P1": "upper"}
-    assert gains_on_bound(Gains().to_dict(), GAIN_BOUNDS) == {}
-    assert gains_on_bound({}, GAIN_BOUNDS) == {}  # a failed start has no gains
+    assert gains_on_bound(gains, PAPER_GAIN_BOUNDS, tolerance=0.0) == {"P1": "upper"}
+    assert gains_on_bound(Gains().to_dict(), PAPER_GAIN_BOUNDS) == {}
+    assert gains_on_bound({}, PAPER_GAIN_BOUNDS) == {}  # a failed start has no gains
     with pytest.raises(InputError, match="tolerance"):
-        gains_on_bound(gains, GAIN_BOUNDS, tolerance=0.6)
+        gains_on_bound(gains, PAPER_GAIN_BOUNDS, tolerance=0.6)
 
 
 def test_per_joint_r2_and_rms():

@@ -170,7 +170,10 @@ def test_pd_torques_made_by_the_law_give_back_the_gains(model):
 
 def test_pd_gains_beyond_a_bound_stop_on_it(model):
     schedule, path, q, v, tau = _pd_data(model, 8000.0, 150.0, 800.0, 40.0)
-    estimate = estimate_pd_gains(model, schedule, path, q, v, tau, 0.7, 0.85)
+    from pinid.gains import PAPER_GAIN_BOUNDS
+
+    estimate = estimate_pd_gains(model, schedule, path, q, v, tau, 0.7, 0.85,
+                                 gain_bounds=PAPER_GAIN_BOUNDS)
     assert estimate.gains["Kp_hip"] == pytest.approx(5000.0)
     assert estimate.gains["Kd_knee"] == pytest.approx(100.0)
     assert estimate.on_bound["Kp_hip"] and estimate.on_bound["Kd_knee"]

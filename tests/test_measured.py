@@ -43,12 +43,12 @@ def test_the_excerpt_imports_as_human_walking():
 
 @pytest.mark.slow
 def test_the_default_identification_fits_measured_walking():
-    """One 10-s window of the excerpt, pinid's default identification (three starts): R² ≥
-    0.97 overall and ≥ 0.93 on every joint (the gait paper's fits of measured walking: R²
-    0.964–0.993)."""
+    """One 10-s window of the excerpt, pinid's default identification from its first
+    (informed) start: R² ≥ 0.97 overall and ≥ 0.93 on every joint (the gait paper's fits of
+    measured walking: R² 0.964–0.993). More starts can only lower the best RMS."""
     import pinid
 
-    result = pinid.identify(window(5.0), starts=3, workers=2)
+    result = pinid.identify(window(5.0), starts=1)
     best = result.best
     assert best is not None and best.status == "converged", [s.status for s in result.starts]
     print(best.r2, best.r2_per_joint, best.gains)

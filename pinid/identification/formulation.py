@@ -15,7 +15,7 @@ from typing import Any
 from ..conventions import COORDINATES, LEG_JOINTS
 from ..errors import InputError
 from ..events import CONTACT_THRESHOLD_BW
-from ..gains import GAIN_BOUNDS, GAIN_NAMES
+from ..gains import GAIN_BOUNDS, GAIN_NAMES, PAPER_GAIN_BOUNDS
 from ..settings import known_fields, setting
 
 LEG_ROWS: tuple[int, ...] = tuple(COORDINATES.index(name) for name in LEG_JOINTS)
@@ -33,8 +33,8 @@ def _range_error(name: str, value, expected: str) -> InputError:
 class Formulation:
     """The identification NLP: its unknowns, constraints and objective weights.
 
-    Defaults are pinid's formulation; ``Formulation(torque_knot_interval=None,
-    contact_margin_bw=None, torque_rate_weight=0.1)`` is the gait paper's. With a free torque
+    Defaults are pinid's formulation; :meth:`paper` is the gait paper's (one torque per node,
+    no contact constraints, the paper's gain bounds). With a free torque
     per node the fit follows the angle noise and biases the PD gains; knots every 5 nodes
     (0.1 s at 50 Hz, the default of :class:`~pinid.synthetic.SyntheticSettings` too, so
     synthetic truths lie in the identified model class) cannot; further knots on both sides
@@ -99,6 +99,13 @@ class Formulation:
                              f"distinct rows 0 to {len(COORDINATES) - 1}")
         object.__setattr__(self, "tracked", tracked)
         object.__setattr__(self, "gain_bounds", _gain_bounds(self.gain_bounds))
+
+    @classmethod
+    def paper(cls) -> Formulation:
+        """The gait paper's problem: a free torque per node, no contact constraints, the
+        paper's gain bounds (:data:`pinid.gains.PAPER_GAIN_BOUNDS`)."""
+        return cls(torque_knot_interval=None, contact_margin_bw=None,
+                   gain_bounds=dict(PAPER_GAIN_BOUNDS))
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -86,7 +86,7 @@ PD_MIN_R2 = 0.5
 trusted and the start takes :data:`PD_FALLBACK` (see :func:`informed_gains`)."""
 PD_FALLBACK = {"Kp_hip": math.sqrt(500.0 * 5000.0), "Kd_hip": math.sqrt(100.0 * 1000.0),
                "Kp_knee": math.sqrt(500.0 * 5000.0), "Kd_knee": math.sqrt(100.0 * 1000.0)}
-"""Geometric centre of the default PD bounds (N m/rad, N m s/rad): no information."""
+"""Geometric centre of the paper's PD bounds (N m/rad, N m s/rad): no information."""
 
 
 @dataclass(frozen=True)
