@@ -128,3 +128,61 @@ def test_cli_export_c3d(walking, tmp_path, capsys):
     out = tmp_path / "walking.c3d"
     assert main(["export", "c3d", str(trial_file), str(out)]) == 0
     assert "wrote" in capsys.readouterr().out and out.stat().st_size > 1000
+
+
+def _edit(path: Path, out: Path, edit) -> Path:
+    """``path`` read with ezc3d, changed by ``edit(c3d)``, written to ``out``."""
+    import ezc3d
+
+    c3d = ezc3d.c3d(str(path))
+    edit(c3d)
+    c3d.write(str(out))
+    return out
+
+
+def test_plates_round_trip(walking, tmp_path):
+    from pinid.io.c3d import read_c3d
+    from pinid.io.moore_export import _contact_forces
+
+    path = write_c3d_trial(walking, tmp_path / "plates.c3d")
+    content = read_c3d(path)
+    forces = _contact_forces(walking, walking.time_s, None)
+    for plate, base in zip(content.plates, (0, 4), strict=True):
+        vertical = np.interp(walking.time_s, content.analog_time_s, plate["force_n"][:, 2])
+        assert np.abs(vertical - forces[:, base + 1] - forces[:, base + 3]).max() < 0.01
+    imported = read_c3d_trial(path, load_marker_map(MAPS / "pinid_export.toml"),
+                              rate_hz=walking.sample_rate_hz, events_from="plates")
+    assert imported.plates_hit == 2
+    for side in "rl":
+        for kind in ("heel_strike_s", "toe_off_s"):
+            ours, theirs = (getattr(e[side], kind) for e in (imported.trial.events,
+                                                              walking.events))
+            assert len(ours) == len(theirs) and np.abs(ours - theirs).max() < 0.005
+
+    def shrink(c3d):  # plate 1 becomes a 10-cm square far from the walk
+        corners = c3d["parameters"]["FORCE_PLATFORM"]["CORNERS"]["value"]
+        corners[:2, :, 0] = [[5050, 4950, 4950, 5050], [4950, 4950, 5050, 5050]]
+
+    moved = _edit(path, tmp_path / "moved.c3d", shrink)
+    with pytest.raises(InputError, match="plate 1: centre of pressure"):
+        read_c3d_trial(moved, load_marker_map(MAPS / "pinid_export.toml"),
+                       rate_hz=walking.sample_rate_hz, events_from="plates")
+
+
+def test_marker_gaps_filled_or_refused(walking, tmp_path):
+    path = write_c3d_trial(walking, tmp_path / "full.c3d", plates=False)
+    marker_map = load_marker_map(MAPS / "pinid_export.toml")
+
+    def lose(frames):
+        def edit(c3d):
+            labels = c3d["parameters"]["POINT"]["LABELS"]["value"]
+            c3d["data"]["points"][:3, labels.index("RLEK"), frames] = np.nan
+        return edit
+
+    short = _edit(path, tmp_path / "short.c3d", lose(slice(40, 44)))   # 80 ms
+    imported = read_c3d_trial(short, marker_map, start_s=0.0, rate_hz=walking.sample_rate_hz)
+    assert [g.label for g in imported.gaps_filled] == ["RLEK"]
+    assert np.degrees(np.abs(imported.trial.q[:, 4] - walking.q[:, 4])).max() < 1.0
+    long = _edit(path, tmp_path / "long.c3d", lose(slice(40, 50)))     # 200 ms
+    with pytest.raises(InputError, match=r"RLEK: is unseen for 0\.200 s from 0\.800 s"):
+        read_c3d_trial(long, marker_map, start_s=0.0, rate_hz=walking.sample_rate_hz)

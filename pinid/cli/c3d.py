@@ -54,13 +54,14 @@ def run_import(args: argparse.Namespace) -> int:
 def add_export_format(formats) -> None:
     """Register ``c3d`` under ``pinid export``."""
     c3d = formats.add_parser(
-        "c3d", help="as a C3D file (markers, events, body mass and height)",
+        "c3d", help="as a C3D file (markers, force plates, events, body mass and height)",
         description="Write a pinid trial as a C3D file: markers by the model's forward "
         "kinematics (examples/maps/pinid_export.toml maps them back), moved forward by the "
-        "belt's travel; heel strikes and toe-offs in the EVENT group; mass and height in "
-        "PROCESSING.")
+        "belt's travel; two force plates (one under each foot) from the model's contact "
+        "forces; heel strikes and toe-offs in the EVENT group; mass and height in PROCESSING.")
     c3d.add_argument("trial", metavar="TRIAL", help="a pinid trial file")
     c3d.add_argument("output", metavar="FILE", help="the C3D file to write")
+    c3d.add_argument("--no-plates", action="store_true", help="markers and events only")
     c3d.set_defaults(func=run_export)
 
 
@@ -71,7 +72,7 @@ def run_export(args: argparse.Namespace) -> int:
 
     check_output_file(args.output, "output")
     trial = load_trial(args.trial)
-    written = write_c3d_trial(trial, args.output)
+    written = write_c3d_trial(trial, args.output, plates=not args.no_plates)
     print(f"wrote {written} ({trial.duration_s:.1f} s of {trial.name}, "
           f"{trial.sample_rate_hz:.0f} Hz)")
     return 0
