@@ -186,3 +186,29 @@ def test_marker_gaps_filled_or_refused(walking, tmp_path):
     long = _edit(path, tmp_path / "long.c3d", lose(slice(40, 50)))     # 200 ms
     with pytest.raises(InputError, match=r"RLEK: is unseen for 0\.200 s from 0\.800 s"):
         read_c3d_trial(long, marker_map, start_s=0.0, rate_hz=walking.sample_rate_hz)
+
+
+@pytest.mark.parametrize("name", ["opensim_walking", "qualisys_lower_body", "cgm_lower_body",
+                                  "pinid_export"])
+def test_shipped_maps_load(name):
+    marker_map = load_marker_map(MAPS / f"{name}.toml")
+    assert marker_map.trunk_measured == (name != "cgm_lower_body")
+    assert all(len(marker_map.legs[s]) >= 5 for s in "rl")
+
+
+def test_a_y_up_lab_reads_the_same(walking5, tmp_path):
+    def y_up(c3d):  # lab (x, y, z) -> (x, z, -y): the same walk in a lab with y up
+        points = c3d["data"]["points"]
+        c3d["data"]["points"] = np.stack([points[0], points[2], -points[1], points[3]])
+        corners = c3d["parameters"]["FORCE_PLATFORM"]["CORNERS"]["value"]
+        c3d["parameters"]["FORCE_PLATFORM"]["CORNERS"]["value"] = np.stack(
+            [corners[0], corners[2], -corners[1]])
+
+    path = _edit(WALKING5, tmp_path / "y_up.c3d", y_up)
+    imported = read_c3d_trial(path, load_marker_map(MAPS / "opensim_walking.toml"),
+                              mass_kg=72.0, height_m=1.8)
+    assert imported.vertical == "+Y" and walking5.vertical == "+Z"
+    assert np.abs(imported.trial.q - walking5.trial.q).max() < 1e-6
+    for side in "rl":
+        assert np.allclose(imported.trial.events[side].heel_strike_s,
+                           walking5.trial.events[side].heel_strike_s)

@@ -15,8 +15,9 @@ per leg, the file's labels of each landmark; a list of labels means their midpoi
     [trunk]                      # optional: the top of the trunk, instead of the shoulders
     top = ["C7", "CLAV"]
 
-- plane: vertical = the lab's z axis; forward = the horizontal travel of the hip midpoint over
-  the window; model x = forward, z = up, both relative to the lab origin (m);
+- plane: vertical = the lab axis along which the hips stand highest above the heels (z in most
+  labs, y in some); forward = the horizontal travel of the hip midpoint over the window;
+  model x = forward, z = up, both relative to the lab origin (m);
 - coordinates: as :func:`pinid.io.moore.coordinates_from_markers` (thigh hip → knee, shank
   knee → ankle, foot heel → toe, trunk hips → shoulders). Without shoulder or trunk labels the
   trunk is "not measured" and the hips are taken against the vertical;
@@ -395,6 +396,35 @@ def _merged(kinematic: GaitEvents, plate: GaitEvents) -> tuple[GaitEvents, int]:
     return GaitEvents(*result), replaced
 
 
+def _up_rotation(content: C3DContent, hips: tuple[str, ...], heels: tuple[str, ...]
+                 ) -> tuple[np.ndarray, str]:
+    """The rotation (3 × 3) taking the lab's vertical axis to +z, and that axis's name."""
+    height = np.nanmean(_mean_position(content.markers, hips)
+                        - _mean_position(content.markers, heels), axis=0)
+    if not np.all(np.isfinite(height)):
+        raise C3DError("markers", "the hips and heels are never seen together",
+                       "hip and heel labels seen in the same frames")
+    axis = int(np.argmax(np.abs(height)))
+    sign = 1.0 if height[axis] > 0 else -1.0
+    rotation = {0: np.array([[0.0, 1, 0], [0, 0, 1], [1, 0, 0]]),
+                1: np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]]), 2: np.eye(3)}[axis]
+    if sign < 0:
+        rotation = np.diag([1.0, -1.0, -1.0]) @ rotation
+    return rotation, ("+" if sign > 0 else "-") + "XYZ"[axis]
+
+
+def _rotated(content: C3DContent, rotation: np.ndarray) -> C3DContent:
+    """``content`` with markers and plates in the rotated lab frame."""
+    import dataclasses
+
+    if np.allclose(rotation, np.eye(3)):
+        return content
+    plates = [{k: v @ rotation.T for k, v in plate.items()} for plate in content.plates]
+    return dataclasses.replace(content, markers={k: v @ rotation.T
+                                                 for k, v in content.markers.items()},
+                               plates=plates)
+
+
 @dataclass(frozen=True)
 class ImportedC3D:
     """A trial read from a C3D file and what the reading found."""
@@ -409,6 +439,8 @@ class ImportedC3D:
     event_source: str
     gaps_filled: tuple[MarkerGap, ...] = field(default_factory=tuple)
     forward: tuple[float, float] = (1.0, 0.0)
+    vertical: str = "+Z"
+    analog_rate_hz: float = 0.0
 
     @property
     def strides(self) -> dict[str, int]:
@@ -421,13 +453,15 @@ class ImportedC3D:
                          for g in self.gaps_filled) or "none"
         events = self.trial.events
         return "\n".join([
-            f"{self.source}: markers {self.rate_hz:g} Hz; window {self.window_s[0]:.3f}–"
+            f"{self.source}: markers {self.rate_hz:g} Hz, analogs {self.analog_rate_hz:g} Hz; "
+            f"window {self.window_s[0]:.3f}–"
             f"{self.window_s[1]:.3f} s, resampled at {self.trial.sample_rate_hz:.0f} Hz "
             f"({len(self.trial.time_s)} samples); participant {p.mass_kg:g} kg, "
             f"{p.height_m:g} m",
             f"labels used: {', '.join(self.labels)}; trunk "
             f"{'not measured' if self.trial.unmeasured else 'measured'}",
-            f"walking direction (lab x, y): ({self.forward[0]:.3f}, {self.forward[1]:.3f}); "
+            f"vertical: lab {self.vertical}; walking direction (horizontal unit vector): "
+            f"({self.forward[0]:.3f}, {self.forward[1]:.3f}); "
             f"pelvis travels {self.trial.q[-1, 0] - self.trial.q[0, 0]:.2f} m",
             f"plates hit: {self.plates_hit} of {self.plates}; events from {self.event_source}: "
             f"r {len(events['r'].heel_strike_s)} heel strikes, {len(events['r'].toe_off_s)} "
@@ -481,6 +515,10 @@ def read_c3d_trial(path: str | os.PathLike, marker_map: MarkerMap,
                                  + 1) / rate_hz
     if len(grid) < 3:
         raise C3DError("duration_s", f"the window holds {len(grid)} samples", "at least 3")
+    rotation, vertical = _up_rotation(content, marker_map.legs["r"]["hip"]
+                                      + marker_map.legs["l"]["hip"],
+                                      marker_map.legs["r"]["heel"] + marker_map.legs["l"]["heel"])
+    content = _rotated(content, rotation)
     lab, gaps = {}, []
     for label in marker_map.labels:
         lab[label], found = _filled(content, label, window, max_gap_s)
@@ -496,10 +534,6 @@ def read_c3d_trial(path: str | os.PathLike, marker_map: MarkerMap,
         raise C3DError("markers", f"the hips travel {np.linalg.norm(travel):.3f} m in the "
                        "window", "overground walking (the pelvis moving forward)")
     forward = travel / np.linalg.norm(travel)
-    heel_z = np.nanmean(landmark("r", "heel")[inside, 2])
-    if heel_z > np.nanmean(hips[inside, 2]):
-        raise C3DError("markers", "the heels are above the hips on the lab's z axis",
-                       "a lab with z up")
 
     def sagittal(xyz: np.ndarray) -> np.ndarray:
         values = np.column_stack([xyz[:, :2] @ forward, xyz[:, 2]])
@@ -550,5 +584,6 @@ def read_c3d_trial(path: str | os.PathLike, marker_map: MarkerMap,
     check_trial_ranges(trial)
     return ImportedC3D(trial, content.path.name, content.rate_hz, window, marker_map.labels,
                        hit, len(content.plates), source, tuple(gaps),
-                       (float(forward[0]), float(forward[1])))
+                       (float(forward[0]), float(forward[1])), vertical,
+                       content.analog_rate_hz)
 
