@@ -369,6 +369,8 @@ def _plate_contacts(content: C3DContent, weight_n: float, feet: dict[str, np.nda
             distance = {s: np.linalg.norm(np.array([np.interp(middle, content.time_s, f[:, i])
                                                     for i in (0, 1)]) - cop)
                         for s, f in feet.items()}
+            if not all(np.isfinite(list(distance.values()))):
+                continue  # the feet are not seen: outside the window
             side = min(distance, key=lambda s: distance[s])
             strikes = events.heel_strike_s[(events.heel_strike_s >= t[first] - 0.01)
                                            & (events.heel_strike_s <= t[end - 1])]
@@ -425,6 +427,20 @@ def _rotated(content: C3DContent, rotation: np.ndarray) -> C3DContent:
                                plates=plates)
 
 
+def _agreement(file_events: dict[str, GaitEvents], plate_events: dict[str, GaitEvents],
+               window: tuple[float, float]) -> tuple[int, float] | None:
+    """(count, largest |difference| in s) of the plates' events in the window against the
+    nearest file event of the same leg and kind; None without plate events."""
+    differences = []
+    for side in SIDES:
+        for kind in ("heel_strike_s", "toe_off_s"):
+            theirs = getattr(file_events[side], kind)
+            for value in getattr(plate_events[side], kind):
+                if window[0] <= value <= window[1] and theirs.size:
+                    differences.append(float(np.min(np.abs(theirs - value))))
+    return (len(differences), max(differences)) if differences else None
+
+
 @dataclass(frozen=True)
 class ImportedC3D:
     """A trial read from a C3D file and what the reading found."""
@@ -441,6 +457,8 @@ class ImportedC3D:
     forward: tuple[float, float] = (1.0, 0.0)
     vertical: str = "+Z"
     analog_rate_hz: float = 0.0
+    plate_agreement: tuple[int, float] | None = None
+    """(count, largest difference in s) of the plates' events against the EVENT group's."""
 
     @property
     def strides(self) -> dict[str, int]:
@@ -466,7 +484,10 @@ class ImportedC3D:
             f"plates hit: {self.plates_hit} of {self.plates}; events from {self.event_source}: "
             f"r {len(events['r'].heel_strike_s)} heel strikes, {len(events['r'].toe_off_s)} "
             f"toe-offs; l {len(events['l'].heel_strike_s)}, {len(events['l'].toe_off_s)}; "
-            f"strides r {self.strides['r']}, l {self.strides['l']}",
+            f"strides r {self.strides['r']}, l {self.strides['l']}"
+            + ("" if self.plate_agreement is None else
+               f"; the plates' {self.plate_agreement[0]} events lie within "
+               f"{1000 * self.plate_agreement[1]:.0f} ms of the EVENT group's"),
             f"marker gaps filled: {gaps}",
         ])
 
@@ -559,18 +580,19 @@ def read_c3d_trial(path: str | os.PathLike, marker_map: MarkerMap,
 
     weight = participant.mass_kg * GRAVITY_MPS2
     grid_time = grid - grid[0]
+    feet = {s: 0.5 * (landmark(s, "heel") + landmark(s, "toe")) for s in SIDES}
+    plate_events, hit = _plate_contacts(content, weight, feet) if content.plates else (
+        {s: GaitEvents(np.array([]), np.array([])) for s in SIDES}, 0)
+    agreement = None
     if content.events is not None and events_from == "auto":
         events, source = content.events, "the file's EVENT group"
-        hit = 0
+        agreement = _agreement(content.events, plate_events, window)
     else:
         step_time = content.time_s[inside]
         hip_x = (hips[inside, :2] @ forward)
         kinematic = {s: _kinematic_events(step_time, landmark(s, "heel")[inside, :2] @ forward,
                                           landmark(s, "toe")[inside, :2] @ forward, hip_x)
                      for s in SIDES}
-        feet = {s: 0.5 * (landmark(s, "heel") + landmark(s, "toe")) for s in SIDES}
-        plate_events, hit = _plate_contacts(content, weight, feet) if content.plates else (
-            {s: GaitEvents(np.array([]), np.array([])) for s in SIDES}, 0)
         events, replaced = {}, 0
         for s in SIDES:
             events[s], count = _merged(kinematic[s], plate_events[s])
@@ -585,5 +607,5 @@ def read_c3d_trial(path: str | os.PathLike, marker_map: MarkerMap,
     return ImportedC3D(trial, content.path.name, content.rate_hz, window, marker_map.labels,
                        hit, len(content.plates), source, tuple(gaps),
                        (float(forward[0]), float(forward[1])), vertical,
-                       content.analog_rate_hz)
+                       content.analog_rate_hz, agreement)
 
