@@ -212,3 +212,25 @@ def test_a_y_up_lab_reads_the_same(walking5, tmp_path):
     for side in "rl":
         assert np.allclose(imported.trial.events[side].heel_strike_s,
                            walking5.trial.events[side].heel_strike_s)
+
+
+def test_qualisys_style_event_labels(walking, tmp_path):
+    path = write_c3d_trial(walking, tmp_path / "vicon.c3d", plates=False)
+
+    def qualisys(c3d):  # LHS/RTO labels, no contexts (as QTM writes them)
+        event = c3d["parameters"]["EVENT"]
+        event["LABELS"]["value"] = [
+            context[0] + ("HS" if "Strike" in label else "TO")
+            for label, context in zip(event["LABELS"]["value"], event["CONTEXTS"]["value"],
+                                      strict=True)]
+        event["CONTEXTS"]["value"] = [""] * len(event["LABELS"]["value"])
+
+    edited = _edit(path, tmp_path / "qtm.c3d", qualisys)
+    marker_map = load_marker_map(MAPS / "pinid_export.toml")
+    ours = read_c3d_trial(edited, marker_map, rate_hz=walking.sample_rate_hz)
+    assert ours.event_source == "the file's EVENT group"
+    for side in "rl":
+        assert np.allclose(ours.trial.events[side].toe_off_s, walking.events[side].toe_off_s,
+                           atol=1e-5)
+        assert np.allclose(ours.trial.events[side].heel_strike_s,
+                           walking.events[side].heel_strike_s, atol=1e-5)
