@@ -29,7 +29,8 @@ per leg, the file's labels of each landmark; a list of labels means their midpoi
   LHS/RHS/LTO/RTO labels) where it has one; else each force plate's vertical force crossing
   0.05 body weights (:mod:`pinid.events`), the contact given to the foot nearest the centre of
   pressure; the steps off the plates from the markers (heel strike at the heel's most forward
-  point relative to the hips, toe-off at the toe's most backward point);
+  point relative to the hips, toe-off at the toe's most backward point), shifted by the median
+  time from these marker events to the plates' own for the steps on the plates;
 - mass and height: the file's ``PROCESSING`` Bodymass and Height where present, else given.
 """
 
@@ -381,14 +382,31 @@ def _plate_contacts(content: C3DContent, weight_n: float, feet: dict[str, np.nda
     return {s: GaitEvents(np.sort(v["hs"]), np.sort(v["to"])) for s, v in found.items()}, hit
 
 
-def _merged(kinematic: GaitEvents, plate: GaitEvents) -> tuple[GaitEvents, int]:
-    """Marker events with those the plates saw replaced by the plates' times."""
+def _plate_offsets(kinematic: dict[str, GaitEvents], plate: dict[str, GaitEvents]
+                   ) -> dict[str, float]:
+    """Per kind of event, the median time (s) from a marker event to the plate event that
+    matches it (within :data:`KINEMATIC_MATCH_S`), over both legs; 0 without a match."""
+    offsets = {}
+    for kind in ("heel_strike_s", "toe_off_s"):
+        pairs = []
+        for side in SIDES:
+            ours = getattr(kinematic[side], kind)
+            for value in getattr(plate[side], kind):
+                if ours.size and np.min(np.abs(ours - value)) <= KINEMATIC_MATCH_S:
+                    pairs.append(float(value - ours[np.argmin(np.abs(ours - value))]))
+        offsets[kind] = float(np.median(pairs)) if pairs else 0.0
+    return offsets
+
+
+def _merged(kinematic: GaitEvents, plate: GaitEvents, offsets: dict[str, float]
+            ) -> tuple[GaitEvents, int]:
+    """Marker events, shifted by ``offsets`` (s), with those the plates saw replaced by the
+    plates' times; and the number of plate events used."""
     replaced = 0
     result = []
-    for ours, theirs in ((kinematic.heel_strike_s, plate.heel_strike_s),
-                         (kinematic.toe_off_s, plate.toe_off_s)):
-        ours = list(ours)
-        for value in theirs:
+    for kind in ("heel_strike_s", "toe_off_s"):
+        ours = list(getattr(kinematic, kind) + offsets[kind])
+        for value in getattr(plate, kind):
             near = [i for i, v in enumerate(ours) if abs(v - value) <= KINEMATIC_MATCH_S]
             if near:
                 ours.pop(min(near, key=lambda i: abs(ours[i] - value)))
@@ -593,11 +611,14 @@ def read_c3d_trial(path: str | os.PathLike, marker_map: MarkerMap,
         kinematic = {s: _kinematic_events(step_time, landmark(s, "heel")[inside, :2] @ forward,
                                           landmark(s, "toe")[inside, :2] @ forward, hip_x)
                      for s in SIDES}
+        offsets = _plate_offsets(kinematic, plate_events)
         events, replaced = {}, 0
         for s in SIDES:
-            events[s], count = _merged(kinematic[s], plate_events[s])
+            events[s], count = _merged(kinematic[s], plate_events[s], offsets)
             replaced += count
-        source = (f"the plates ({replaced} events, 0.05 body weights) and the markers"
+        source = (f"the plates ({replaced} events, 0.05 body weights) and the markers "
+                  f"(shifted to the plates by {1000 * offsets['heel_strike_s']:+.0f} ms at "
+                  f"heel strike, {1000 * offsets['toe_off_s']:+.0f} ms at toe-off)"
                   if replaced else "the markers (no plate contact)")
     events = _window_events(events, float(grid[0]), float(grid[-1]))
     trial = Trial(participant, grid_time, np.zeros(len(grid)), q, events,
