@@ -189,10 +189,10 @@ def test_marker_gaps_filled_or_refused(walking, tmp_path):
 
 
 @pytest.mark.parametrize("name", ["opensim_walking", "qualisys_lower_body", "cgm_lower_body",
-                                  "pinid_export"])
+                                  "plug_in_gait_markers", "pinid_export"])
 def test_shipped_maps_load(name):
     marker_map = load_marker_map(MAPS / f"{name}.toml")
-    assert marker_map.trunk_measured == (name != "cgm_lower_body")
+    assert marker_map.trunk_measured == (name not in ("cgm_lower_body", "plug_in_gait_markers"))
     assert all(len(marker_map.legs[s]) >= 5 for s in "rl")
 
 
@@ -234,3 +234,25 @@ def test_qualisys_style_event_labels(walking, tmp_path):
                            atol=1e-5)
         assert np.allclose(ours.trial.events[side].heel_strike_s,
                            walking.events[side].heel_strike_s, atol=1e-5)
+
+
+def test_harrington_hips():
+    from pinid.io.c3d import harrington_hips
+
+    # a pelvis square to the lab (x forward, y left, z up): PW 0.24 m, PD 0.15 m
+    markers = {"RASI": np.array([[0.0, -0.12, 1.0]]), "LASI": np.array([[0.0, 0.12, 1.0]]),
+               "RPSI": np.array([[-0.15, -0.05, 1.0]]), "LPSI": np.array([[-0.15, 0.05, 1.0]])}
+    pelvis = {"right_asis": ("RASI",), "left_asis": ("LASI",), "right_psis": ("RPSI",),
+              "left_psis": ("LPSI",)}
+    hips = harrington_hips(markers, pelvis)
+    forward, up, lateral = -0.24 * 0.15 - 0.0099, -0.30 * 0.24 - 0.0109, 0.33 * 0.24 + 0.0073
+    assert np.allclose(hips["r"][0], [forward, -lateral, 1.0 + up])
+    assert np.allclose(hips["l"][0], [forward, lateral, 1.0 + up])
+    legs = {s: {"knee": "B", "ankle": "C", "heel": "D", "toe": "E"} for s in ("right", "left")}
+    with pytest.raises(InputError, match="right.hip"):
+        marker_map_from_dict(legs)
+    with pytest.raises(InputError, match="pelvis"):
+        marker_map_from_dict({**legs, "pelvis": {"right_asis": "RASI"}})
+    marker_map = marker_map_from_dict({**legs, "pelvis": {k: k for k in pelvis}})
+    assert "RHJC (Harrington)" in marker_map.labels
+    assert "RHJC (Harrington)" not in marker_map.file_labels

@@ -14,7 +14,16 @@ per leg, the file's labels of each landmark; a list of labels means their midpoi
     ...
     [trunk]                      # optional: the top of the trunk, instead of the shoulders
     top = ["C7", "CLAV"]
+    [pelvis]                     # optional: hips from the pelvis markers (Harrington 2007),
+    right_asis = "RASI"          # for the legs whose section gives no hip
+    left_asis = "LASI"
+    right_psis = "RPSI"
+    left_psis = "LPSI"
 
+- hip joint centres without a hip label: Harrington et al. (2007, J Biomech 40:595) from the
+  pelvis markers, in the pelvis frame (x anterior, y superior, z right; origin mid-ASIS):
+  x = −0.24 PD − 9.9 mm, y = −0.30 PW − 10.9 mm, z = ±(0.33 PW + 7.3 mm), PW the ASIS
+  distance, PD the mid-ASIS to mid-PSIS distance;
 - plane: vertical = the lab axis along which the hips stand highest above the heels (z in most
   labs, y in some); forward = the horizontal travel of the hip midpoint over the window;
   model x = forward, z = up, both relative to the lab origin (m);
@@ -54,7 +63,11 @@ from .moore import READ_MARKERS, coordinates_from_markers, marker_name
 from .table import _safe_name, _window_events
 
 LANDMARKS: tuple[str, ...] = ("hip", "knee", "ankle", "heel", "toe")
-"""Landmarks a map must give for each leg (``shoulder`` is optional)."""
+"""Landmarks a map must give for each leg (``shoulder`` is optional; ``hip`` too with a
+``[pelvis]`` section)."""
+PELVIS_KEYS: tuple[str, ...] = ("right_asis", "left_asis", "right_psis", "left_psis")
+HARRINGTON: dict[str, str] = {"r": "RHJC (Harrington)", "l": "LHJC (Harrington)"}
+"""Names of the hip joint centres computed from the pelvis markers."""
 SIDE_SECTIONS: dict[str, str] = {"r": "right", "l": "left"}
 DEFAULT_MAX_GAP_S = 0.1
 UNIT_M: dict[str, float] = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}
@@ -72,11 +85,18 @@ class MarkerMap:
 
     legs: dict[str, dict[str, tuple[str, ...]]]
     trunk_top: tuple[str, ...] = ()
+    pelvis: dict[str, tuple[str, ...]] = field(default_factory=dict)
 
     @property
     def labels(self) -> tuple[str, ...]:
+        """The file's labels the map uses, and the hips it computes."""
         names = [n for leg in self.legs.values() for group in leg.values() for n in group]
-        return tuple(dict.fromkeys([*names, *self.trunk_top]))
+        pelvis = [n for group in self.pelvis.values() for n in group]
+        return tuple(dict.fromkeys([*names, *self.trunk_top, *pelvis]))
+
+    @property
+    def file_labels(self) -> tuple[str, ...]:
+        return tuple(n for n in self.labels if n not in HARRINGTON.values())
 
     @property
     def trunk_measured(self) -> bool:
@@ -93,9 +113,15 @@ def _labels(where: str, entry: Any) -> tuple[str, ...]:
 
 def marker_map_from_dict(data: dict[str, Any]) -> MarkerMap:
     """A :class:`MarkerMap` from a parsed map (see the module docstring)."""
-    unknown = sorted(set(data) - {"right", "left", "trunk"})
+    unknown = sorted(set(data) - {"right", "left", "trunk", "pelvis"})
     if unknown:
-        raise C3DError(unknown[0], "is not a section of a marker map", "right, left, trunk")
+        raise C3DError(unknown[0], "is not a section of a marker map",
+                       "right, left, trunk, pelvis")
+    pelvis_data = data.get("pelvis", {})
+    if not isinstance(pelvis_data, dict) or (pelvis_data and set(pelvis_data) != set(
+            PELVIS_KEYS)):
+        raise C3DError("pelvis", f"is {pelvis_data!r}", "exactly " + ", ".join(PELVIS_KEYS))
+    pelvis = {k: _labels(f"pelvis.{k}", v) for k, v in pelvis_data.items()}
     legs = {}
     for side, section in SIDE_SECTIONS.items():
         leg = data.get(section)
@@ -107,9 +133,10 @@ def marker_map_from_dict(data: dict[str, Any]) -> MarkerMap:
             raise C3DError(f"{section}.{extra[0]}", "is not a landmark",
                            ", ".join((*LANDMARKS, "shoulder")))
         for landmark in LANDMARKS:
-            if landmark not in leg:
+            if landmark not in leg and not (landmark == "hip" and pelvis):
                 raise C3DError(f"{section}.{landmark}", "is missing", "a label of the file")
         legs[side] = {k: _labels(f"{section}.{k}", v) for k, v in leg.items()}
+        legs[side].setdefault("hip", (HARRINGTON[side],))
     trunk = data.get("trunk", {})
     if not isinstance(trunk, dict) or set(trunk) - {"top"}:
         raise C3DError("trunk", f"is {trunk!r}", "a [trunk] table with top = labels")
@@ -117,7 +144,7 @@ def marker_map_from_dict(data: dict[str, Any]) -> MarkerMap:
     if ("shoulder" in legs["r"]) != ("shoulder" in legs["l"]):
         raise C3DError("right.shoulder" if "shoulder" in legs["l"] else "left.shoulder",
                        "is missing", "shoulders on both sides, or neither")
-    return MarkerMap(legs, top)
+    return MarkerMap(legs, top, pelvis)
 
 
 def load_marker_map(path: str | os.PathLike) -> MarkerMap:
@@ -324,6 +351,28 @@ def _mean_position(points: dict[str, np.ndarray], labels: tuple[str, ...]) -> np
     return np.mean([points[label] for label in labels], axis=0)
 
 
+def harrington_hips(markers: dict[str, np.ndarray], pelvis: dict[str, tuple[str, ...]]
+                    ) -> dict[str, np.ndarray]:
+    """Hip joint centres (side → n × 3, m) from the ASIS and PSIS (Harrington et al. 2007)."""
+    def unit(v: np.ndarray) -> np.ndarray:
+        return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+    r_asis, l_asis = (_mean_position(markers, pelvis[k]) for k in ("right_asis", "left_asis"))
+    psis = 0.5 * (_mean_position(markers, pelvis["right_psis"])
+                  + _mean_position(markers, pelvis["left_psis"]))
+    origin = 0.5 * (r_asis + l_asis)
+    z = unit(r_asis - l_asis)                 # right
+    y = unit(np.cross(z, origin - psis))      # superior
+    x = np.cross(y, z)                        # anterior
+    width = np.linalg.norm(r_asis - l_asis, axis=1, keepdims=True)
+    depth = np.linalg.norm(origin - psis, axis=1, keepdims=True)
+    hips = {}
+    for side, sign in (("r", 1.0), ("l", -1.0)):
+        hips[side] = (origin + x * (-0.24 * depth - 0.0099) + y * (-0.30 * width - 0.0109)
+                      + z * sign * (0.33 * width + 0.0073))
+    return hips
+
+
 def _kinematic_events(time_s: np.ndarray, heel_x: np.ndarray, toe_x: np.ndarray,
                       hip_x: np.ndarray) -> GaitEvents:
     """Heel strikes at the heel's most forward points relative to the hips, toe-offs at the
@@ -526,12 +575,18 @@ def read_c3d_trial(path: str | os.PathLike, marker_map: MarkerMap,
     check_number("rate_hz", rate_hz, 20.0, 200.0, "Hz")
     check_number("max_gap_s", max_gap_s, 0.0, 10.0, "s")
     content = read_c3d(path)
-    for label in marker_map.labels:
+    for label in marker_map.file_labels:
         if label not in content.markers:
             raise C3DError("markers", f"the map names the label {label!r}, which "
                            f"{content.path.name} lacks", "labels of the file: "
                            + ", ".join(list(content.markers)[:12])
                            + (" ..." if len(content.markers) > 12 else ""))
+    if marker_map.pelvis:
+        import dataclasses
+
+        computed = harrington_hips(content.markers, marker_map.pelvis)
+        content = dataclasses.replace(content, markers={
+            **content.markers, **{HARRINGTON[s]: computed[s] for s in SIDES}})
     mass = mass_kg if mass_kg is not None else content.mass_kg
     height = height_m if height_m is not None else content.height_m
     if mass is None:
