@@ -210,10 +210,14 @@ def _check_complete(path: Path) -> None:
     """Raise :class:`C3DError` if the file is shorter than its header's frames need."""
     import struct
 
-    data = path.read_bytes()[:512]
+    with path.open("rb") as handle:
+        data = handle.read(512)
     if len(data) < 512:
         raise C3DError("file", f"{path.name} is truncated ({len(data)} bytes)", "a C3D file")
     parameter_block = data[0]
+    if parameter_block < 2:
+        raise C3DError("file", f"{path.name} is not a C3D file (parameters at block "
+                       f"{parameter_block})", "a C3D file")
     with path.open("rb") as handle:
         handle.seek(512 * (parameter_block - 1) + 3)
         processor = handle.read(1)
@@ -254,7 +258,12 @@ def read_c3d(path: str | os.PathLike) -> C3DContent:
     if unit not in UNIT_M:
         raise C3DError("POINT.UNITS", f"is {unit!r}", "mm, cm or m")
     points = np.asarray(c3d["data"]["points"], float)[:3] * UNIT_M[unit]
-    labels = [label.strip() for label in _parameter(parameters, "POINT", "LABELS") or []]
+    labels = list(_parameter(parameters, "POINT", "LABELS") or [])
+    more = 2
+    while _parameter(parameters, "POINT", f"LABELS{more}") is not None:  # over 255 markers
+        labels += list(_parameter(parameters, "POINT", f"LABELS{more}"))
+        more += 1
+    labels = [label.strip() for label in labels][:points.shape[1]]
     first = int(c3d["header"]["points"]["first_frame"])
     n = points.shape[2]
     if n < 3 or not labels:
