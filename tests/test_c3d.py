@@ -256,3 +256,32 @@ def test_harrington_hips():
     marker_map = marker_map_from_dict({**legs, "pelvis": {k: k for k in pelvis}})
     assert "RHJC (Harrington)" in marker_map.labels
     assert "RHJC (Harrington)" not in marker_map.file_labels
+
+
+def test_cgm_excerpt_against_its_own_model_angles():
+    """kineticstoolkit's walk.c3d (CGM2.1): the Plug-in Gait markers alone, hips by Harrington,
+    against the file's own joint angles (x: flexion; the ankle's dorsiflexion)."""
+    import ezc3d
+
+    path = REPO / "tests" / "data" / "walk_cgm_excerpt.c3d"
+    imported = read_c3d_trial(path, load_marker_map(MAPS / "plug_in_gait_markers.toml"))
+    trial = imported.trial
+    assert trial.participant.mass_kg == pytest.approx(73.4) and trial.unmeasured == ("trunk",)
+    assert trial.participant.height_m == pytest.approx(1.639)
+    assert imported.event_source == "the file's EVENT group"
+    assert np.allclose(trial.events["r"].heel_strike_s + imported.window_s[0], [1.6605, 2.74],
+                       atol=1e-4)
+    c3d = ezc3d.c3d(str(path))
+    labels = c3d["parameters"]["POINT"]["LABELS"]["value"]
+    frames = (c3d["header"]["points"]["first_frame"]
+              + np.arange(c3d["data"]["points"].shape[2])) / 100.0
+    time = imported.window_s[0] + trial.time_s
+    for side, column in (("R", 3), ("L", 6)):
+        for j, (name, sign) in enumerate((("Hip", 1), ("Knee", 1), ("Ankle", -1))):
+            theirs = sign * np.interp(time, frames,
+                                      c3d["data"]["points"][0, labels.index(f"{side}{name}Angles")])
+            ours = np.degrees(trial.q[:, column + j])
+            offset = np.mean(ours - theirs)
+            assert np.sqrt(np.mean((ours - theirs - offset) ** 2)) < 2.5
+            assert np.corrcoef(ours, theirs)[0, 1] > 0.99
+            assert abs(offset) < 10.0
