@@ -45,7 +45,7 @@ from pinid.benchmark import cache_dir  # noqa: E402
 from pinid.gains import (  # noqa: E402
     GAIN_BOUNDS,
     GAIN_NAMES,
-    PAPER_GAIN_BOUNDS,
+    WIDE_GAIN_BOUNDS,
     Gains,
     unrecovered_gains,
 )
@@ -103,20 +103,22 @@ class TrialCase:
 
 
 def make_case(spec: str, duration_s: float, seed: int, phase_knots: bool = False,
-              bounds: dict | None = None) -> TrialCase:
+              bounds: dict | None = None, centred_belt: bool = False) -> TrialCase:
     """The (cached) synthetic trial of ``height:mass:speed`` and its informed start."""
     height, mass, speed = (float(x) for x in spec.split(":"))
     participant = Participant(height, mass, f"B{height:.2f}_{mass:.0f}")
     model = GaitModel.from_participant(participant)
     path = cache_dir() / f"basins_{height:.2f}m_{mass:.1f}kg_{speed:.2f}mps_{duration_s:g}s_" \
-                         f"seed{seed}{'_phase_knots' if phase_knots else ''}.json"
+                         f"seed{seed}{'_phase_knots' if phase_knots else ''}" \
+                         f"{'_centred' if centred_belt else ''}.json"
     if path.exists():
         trial = load_trial(path)
     else:
         print(f"making {path.name} ...", flush=True)
         start = time.perf_counter()
         trial = make_synthetic_trial(model, participant, speed, duration_s, seed=seed,
-                                     torque_knots_at_phase_changes=phase_knots).trial
+                                     torque_knots_at_phase_changes=phase_knots,
+                                     belt_centred=centred_belt).trial
         save_trial(trial, path)
         print(f"  made in {time.perf_counter() - start:.0f} s", flush=True)
     swing_path = SwingPath.from_dict(trial.truth["swing_path"])
@@ -230,14 +232,17 @@ def main() -> None:
                         default=Formulation().torque_knots_at_phase_changes,
                         help="torque knots also at the phase changes (synthesis and "
                              "identification; default %(default)s)")
-    parser.add_argument("--gain-bounds", choices=("pinid", "paper"), default="pinid",
-                        help="the identification's gain bounds: pinid's (PD gains from 1) or "
-                             "the gait paper's (Kp from 500, Kd from 100)")
+    parser.add_argument("--gain-bounds", choices=("paper", "wide"), default="paper",
+                        help="the identification's gain bounds: the gait paper's (the "
+                             "default; Kp from 500, Kd from 100) or wide (PD gains from 1)")
+    parser.add_argument("--centred-belt", action="store_true",
+                        help="synthesize with the belt perturbation centred on the speed")
     args = parser.parse_args()
     from tqdm import tqdm
 
-    bounds = dict(PAPER_GAIN_BOUNDS if args.gain_bounds == "paper" else GAIN_BOUNDS)
-    cases = [make_case(spec, args.duration, args.seed, args.phase_knots, bounds)
+    bounds = dict(WIDE_GAIN_BOUNDS if args.gain_bounds == "wide" else GAIN_BOUNDS)
+    cases = [make_case(spec, args.duration, args.seed, args.phase_knots, bounds,
+                       args.centred_belt)
              for spec in args.trials]
     formulation = Formulation(torque_knots_at_phase_changes=args.phase_knots,
                               gain_bounds=bounds)

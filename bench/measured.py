@@ -1,7 +1,7 @@
 """The default identification on measured walking, window by window, beside the paper's problem.
 
     python bench/measured.py --table UnpertPost_data.csv --events UnpertPost__event.csv \\
-        --windows 5 17 29 41 --starts 3 --configs default paper
+        --windows 5 17 29 41 --starts 3 --configs wide paper
 
 The table is a processed gait table that ``pinid import table`` reads through ``--map``
 (default: ``examples/maps/vu_moore2013.toml``, the VU-HMS tables of one Moore 2015
@@ -9,6 +9,7 @@ participant; ``tests/data`` holds a 20-s excerpt, windows 5 and 15 of it). Each 
 ``--duration`` seconds from its start (the table's own time). Configurations:
 
 - ``default``: ``pinid identify``'s defaults;
+- ``wide``: the defaults with PD gains down to 1 (``pinid identify --gain-bounds wide``);
 - ``paper``: the gait paper's problem (``Formulation.paper()``: a torque per node, no contact
   constraints, the paper's gain bounds; ``pinid identify --torque-knots 1
   --no-contact-constraints --gain-bounds paper``).
@@ -33,12 +34,13 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from pinid.gains import GAIN_NAMES  # noqa: E402
+from pinid.gains import GAIN_NAMES, WIDE_GAIN_BOUNDS  # noqa: E402
 from pinid.identification import Formulation, identify  # noqa: E402
 from pinid.io.atomic import write_text_atomic  # noqa: E402
 from pinid.io.table import load_table_map, read_table_trial  # noqa: E402
 
-CONFIGS = {"default": Formulation, "paper": Formulation.paper}
+CONFIGS = {"default": Formulation, "paper": Formulation.paper,
+           "wide": lambda: Formulation(gain_bounds=dict(WIDE_GAIN_BOUNDS))}
 DEFAULT_MAP = REPO / "examples" / "maps" / "vu_moore2013.toml"
 
 

@@ -19,15 +19,17 @@ PAPER_GAIN_BOUNDS: dict[str, tuple[float, float]] = {
     "Kp_knee": (500.0, 5000.0), "Kd_knee": (100.0, 1000.0),
 }
 """Gain bounds of the gait paper's identification code."""
-GAIN_BOUNDS: dict[str, tuple[float, float]] = {
+GAIN_BOUNDS: dict[str, tuple[float, float]] = dict(PAPER_GAIN_BOUNDS)
+"""The defaults of :class:`pinid.identification.Formulation`: the paper's."""
+WIDE_GAIN_BOUNDS: dict[str, tuple[float, float]] = {
     "P1": (-5.0, 5.0), "P2": (-5.0, 5.0),
     "Kp_hip": (1.0, 5000.0), "Kd_hip": (1.0, 1000.0),
     "Kp_knee": (1.0, 5000.0), "Kd_knee": (1.0, 1000.0),
 }
-"""pinid's gain bounds, the defaults of :class:`pinid.identification.Formulation`: the
-paper's upper bounds, but PD gains down to 1 (N m/rad, N m s/rad). Measured swing legs are
-nearly passive: on measured walking the paper's lower bounds (500, 100) hold three of the
-four PD gains on them and cost the fit most of what the model could explain."""
+"""The paper's upper bounds with PD gains down to 1 (N m/rad, N m s/rad), for measured
+walking (``pinid identify --gain-bounds wide``): there the paper's lower bounds hold three of
+the four swing PD gains on them and cost most of the fit (measured swing knees are nearly
+passive)."""
 
 
 GAIN_LIMITS: dict[str, tuple[float, float]] = {

@@ -97,6 +97,11 @@ class SyntheticSettings:
         "time constant (s) of the joint-angle noise, an AR(1) process of standard deviation "
         "noise_deg (0: white)")
 
+    belt_centred: bool = setting(False,
+        "centre the perturbation so the mean belt speed is the one asked for (off: the "
+        "mean is up to 0.08 m/s off, as in the trials the recovery tests were measured on; "
+        "the default changes when they are re-measured)")
+
     def __post_init__(self) -> None:
         # belt_std_mps and torque_rate_weight are checked, not converted, so they enter the
         # NLP exactly as given
@@ -139,11 +144,14 @@ _DEFAULTS = SyntheticSettings()
 
 def belt_speed_profile(time_s: np.ndarray, mean_mps: float,
                        std_mps: float = _DEFAULTS.belt_std_mps,
-                       cutoff_hz: float = _DEFAULTS.belt_cutoff_hz, seed: int = 0) -> np.ndarray:
-    """Random belt speed (m/s): white noise low-passed at ``cutoff_hz``, scaled to ``std_mps``,
-    of mean ``mean_mps``.
+                       cutoff_hz: float = _DEFAULTS.belt_cutoff_hz, seed: int = 0,
+                       centred: bool = _DEFAULTS.belt_centred) -> np.ndarray:
+    """Random belt speed (m/s): white noise low-passed at ``cutoff_hz``, scaled to ``std_mps``.
 
-    The first and last half second ramp in and out, so the trial starts and ends at the mean.
+    The first and last half second ramp in and out, so the trial starts and ends at
+    ``mean_mps``. With ``centred`` the perturbation is centred under the ramp, so the mean is
+    ``mean_mps``; without, the mean is off by up to 0.08 m/s (the trials pinid's recovery tests
+    were measured on).
     """
     from scipy.signal import butter, sosfiltfilt  # imported here: it takes a second to load
 
@@ -153,8 +161,9 @@ def belt_speed_profile(time_s: np.ndarray, mean_mps: float,
     sos = butter(2, cutoff_hz, fs=rate, output="sos")
     smooth = sosfiltfilt(sos, noise)[100:-100]
     ramp = np.clip(np.minimum(time_s - time_s[0], time_s[-1] - time_s) / 0.5, 0.0, 1.0)
-    # centred under the ramp, so the trial's mean speed is the one asked for
-    shaped = (smooth - np.sum(smooth * ramp) / np.sum(ramp)) * ramp
+    if centred:
+        smooth = smooth - np.sum(smooth * ramp) / np.sum(ramp)
+    shaped = smooth * ramp
     if std_mps > 0:
         shaped *= std_mps / np.std(shaped)
     return mean_mps + shaped
@@ -351,6 +360,7 @@ def make_synthetic_trial(
     contact_stiffness_npm: float | None = _DEFAULTS.contact_stiffness_npm,
     contact_damping_spm: float | None = _DEFAULTS.contact_damping_spm,
     noise_correlation_s: float = _DEFAULTS.noise_correlation_s,
+    belt_centred: bool = _DEFAULTS.belt_centred,
 ) -> SyntheticTrial:
     """A perturbed trial made by the closed loop with ``gains`` (see the module docstring);
     the arguments are :class:`SyntheticSettings`' fields.
@@ -368,7 +378,8 @@ def make_synthetic_trial(
                                  body_spread=body_spread,
                                  contact_stiffness_npm=contact_stiffness_npm,
                                  contact_damping_spm=contact_damping_spm,
-                                 noise_correlation_s=noise_correlation_s)
+                                 noise_correlation_s=noise_correlation_s,
+                                 belt_centred=belt_centred)
     speed, duration, noise = settings.belt_speed_mps, settings.duration_s, settings.noise_deg
     factors = body_factors(settings.body_spread, seed) if settings.body_spread > 0 else None
     walker = walker_model(model, participant, factors, settings.contact_stiffness_npm,
@@ -392,7 +403,8 @@ def make_synthetic_trial(
     nominal = _resample_periodic(periodic, time_s)
     weight = model.mass_kg * GRAVITY_MPS2
     schedule = phase_schedule(time_s, gait_events(time_s, nominal["grf"], weight))
-    belt = belt_speed_profile(time_s, speed, belt_std_mps, settings.belt_cutoff_hz, seed=seed)
+    belt = belt_speed_profile(time_s, speed, belt_std_mps, settings.belt_cutoff_hz, seed=seed,
+                              centred=settings.belt_centred)
 
     say(f"[2/3] closed loop with true gains, {duration:.0f} s, {nodes} nodes")
     values, grf, events, result, iterations = _solve_with_settled_phases(

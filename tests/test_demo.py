@@ -29,9 +29,7 @@ def test_demo_writes_every_output(tmp_path):
     assert len(result["starts"]) == 2 and result["truth"]["gains"]["P1"] == 0.7
     assert result["starts_from"] == "informed"
     informed = result["informed"]
-    # The estimate is a start, not the answer: on the 10-s trials of bench/basins.py its P1 is
-    # 14-29 % off the truth (here, with the belt profile centred on the speed, +15.3 %).
-    for name, tolerance in (("P1", 0.30), ("P2", 0.10)):
+    for name, tolerance in (("P1", 0.15), ("P2", 0.10)):
         truth_value = result["truth"]["gains"][name]
         assert abs(informed["gains"][name] - truth_value) <= tolerance * truth_value, informed
     assert informed["foot_placement"]["steps"] >= 8

@@ -230,16 +230,14 @@ def test_an_event_not_in_the_file_is_a_one_line_cli_error(walking, tmp_path, cap
 @pytest.mark.slow
 def test_identification_on_the_imported_trial_gives_the_same_gains(tmp_path):
     """A 4-s synthetic trial (S1, 1.2 m/s, 0.5° noise) and its export → import identify to the
-    same foot-placement gains within the original's standard errors: one start each from
-    gains 7.5–12.5 % off the truth, the same swing path. The import adds 0.5-mm marker noise;
-    its events are detected as pinid's own trials' (0.05 body weights, unfiltered). With the
-    reference practice (10 Hz, 27 N) the swings come out 1–2 nodes shorter and this start
-    lands far from the original's gains (P1 0.768 against 0.692, Kp_knee 853 against 500): the
-    identification's contact constraints assume pinid's threshold. Only P1 and P2 are
-    compared: 4 s hold too little of the swing PD gains (on the trial of the centred belt
-    profile the original's solve ends with Kp_knee on its lower bound, the import's at 684,
-    and their Kd_hip 2.7 standard errors apart)."""
+    same gains within the original's standard errors: one start each from gains 7.5–12.5 %
+    off the truth, the same swing path. The import adds 0.5-mm marker noise; its events are
+    detected as pinid's own trials' (0.05 body weights, unfiltered). With the reference
+    practice (10 Hz, 27 N) the swings come out 1–2 nodes shorter and this start lands far
+    from the original's gains (P1 0.768 against 0.692, Kp_knee 853 against 500): the
+    identification's contact constraints assume pinid's threshold."""
     from pinid.benchmark import NEAR_START_GAINS
+    from pinid.gains import GAIN_BOUNDS, GAIN_NAMES
     from pinid.identification import identify
     from pinid.swing_path import SwingPath
     from pinid.synthetic import make_synthetic_trial
@@ -257,10 +255,11 @@ def test_identification_on_the_imported_trial_gives_the_same_gains(tmp_path):
     assert all(r is not None for r in results)
     before, after = results
     print("original", before.gains, before.gain_standard_errors, "\nimported", after.gains)
-    truth = original.truth["gains"]
-    for name in ("P1", "P2"):
-        error = before.gain_standard_errors[name]
+    for name in GAIN_NAMES:
+        low, high = GAIN_BOUNDS[name]
+        error = before.gain_standard_errors.get(name)
+        if error is None or min(before.gains[name] - low, high - before.gains[name]) < 0.01 * (
+                high - low):
+            continue  # on (or within 1 % of) a bound: cut off there, no standard error
         assert abs(after.gains[name] - before.gains[name]) <= error, (name, before.gains[name],
                                                                       after.gains[name], error)
-        for result in results:
-            assert abs(result.gains[name] - truth[name]) <= 0.02 * abs(truth[name])

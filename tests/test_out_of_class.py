@@ -34,7 +34,7 @@ def nominal_model():
 @pytest.mark.parametrize("seed", [1, 2, 3, 7])
 def test_belt_mean_is_the_requested_speed(speed, seed):
     time_s = np.linspace(0.0, 10.0, 501)
-    belt = belt_speed_profile(time_s, speed, 0.1, seed=seed)
+    belt = belt_speed_profile(time_s, speed, 0.1, seed=seed, centred=True)
     assert abs(belt.mean() - speed) < 0.005
     assert belt[0] == pytest.approx(speed) and belt[-1] == pytest.approx(speed)
     assert np.std(belt) == pytest.approx(0.1, rel=1e-9)

@@ -212,7 +212,7 @@ def test_a_gain_on_its_bound_has_no_standard_error_in_the_recovery_table(tmp_pat
     flagged["gains"] = flagged["gains"] | {"Kp_hip": 5000.0}
     store.write("starts", first["M5_0.8"], flagged)
     old = written[first["F1_1.2"]]
-    old["gains"] = old["gains"] | {"Kd_knee": 1.0}  # no gains_on_bound key: an old start
+    old["gains"] = old["gains"] | {"Kd_knee": 100.0}  # no gains_on_bound key: an old start
     store.write("starts", first["F1_1.2"], old)
     results = load_results(tmp_path)
     recovery = tables.recovery_table(results).set_index(["trial_id", "gain"])

@@ -48,11 +48,11 @@ def backend_from_args(args: argparse.Namespace):
 
 def formulation_from_args(args: argparse.Namespace):
     """The :class:`~pinid.identification.Formulation` that the command-line flags choose."""
-    from ..gains import GAIN_BOUNDS, PAPER_GAIN_BOUNDS
+    from ..gains import PAPER_GAIN_BOUNDS, WIDE_GAIN_BOUNDS
     from ..identification import Formulation
 
     contact = {"contact_margin_bw": None} if args.no_contact_constraints else {}
-    bounds = PAPER_GAIN_BOUNDS if args.gain_bounds == "paper" else GAIN_BOUNDS
+    bounds = WIDE_GAIN_BOUNDS if args.gain_bounds == "wide" else PAPER_GAIN_BOUNDS
     return Formulation(torque_knot_interval=args.torque_knots,
                        torque_knots_at_phase_changes=args.phase_knots,
                        contact_rows=args.contact_rows, gain_bounds=dict(bounds), **contact)
@@ -86,11 +86,10 @@ def add_parser(subcommands) -> argparse.ArgumentParser:
     parser.add_argument("--contact-rows", choices=CONTACT_ROWS,
                         default=default(Formulation, "contact_rows"),
                         help=field_help(Formulation, "contact_rows"))
-    parser.add_argument("--gain-bounds", choices=("pinid", "paper"), default="pinid",
-                        help="PD gain bounds: pinid's (Kp 1-5000 N m/rad, Kd 1-1000 N m s/rad; "
-                             "default) or the gait paper's (Kp from 500, Kd from 100). The "
-                             "paper's problem: --torque-knots 1 --no-contact-constraints "
-                             "--gain-bounds paper")
+    parser.add_argument("--gain-bounds", choices=("paper", "wide"), default="paper",
+                        help="PD gain bounds: the gait paper's (Kp 500-5000 N m/rad, Kd "
+                             "100-1000 N m s/rad; default) or wide (from 1: measured walking, "
+                             "whose swing knees are nearly passive)")
     parser.add_argument("--full-solve", action="store_true",
                         help="IPOPT: solve every stage to tol in one solve, without the stop "
                              "at the acceptable level and the polish from there (slower)")
