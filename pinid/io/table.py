@@ -60,7 +60,7 @@ from ..anthropometry import Participant
 from ..conventions import COORDINATES, GRAVITY_MPS2, SIDES
 from ..errors import InputError, PathError, TrialFormatError, check_number
 from ..events import CONTACT_THRESHOLD_BW, MINIMUM_PHASE_S
-from ..trial import UNMEASURABLE, UNMEASURED_FILL_RAD, GaitEvents, Trial
+from ..trial import UNMEASURABLE, UNMEASURED_FILL_RAD, GaitEvents, Trial, check_trial_ranges
 
 NOT_MEASURED = "not measured"
 ANGLE_NAMES: tuple[str, ...] = COORDINATES[2:]
@@ -416,8 +416,6 @@ def read_table_trial(path: str | os.PathLike, table_map: TableMap,
     events = _window_events(events, float(grid[0]), float(grid[-1]))
     q = np.column_stack([pelvis_x, pelvis_z, angles])
     trial_name = name or Path(path).stem
-    from ..trial import check_trial_ranges
-
     trial = Trial(participant, grid - grid[0], belt, q, events,
                   name=_safe_name(trial_name), unmeasured=table_map.unmeasured)
     check_trial_ranges(trial)
