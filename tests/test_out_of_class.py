@@ -175,7 +175,7 @@ def test_contact_kind_synthesises_a_short_trial(tmp_path, nominal_model):
     from pinid.trial import load_trial, save_trial
 
     made = make_synthetic_trial(nominal_model, BODY, 1.2, 2.0, contact_stiffness_npm=7e4,
-                                contact_damping_spm=0.8, noise_correlation_s=0.1)
+                                contact_damping_spm=0.8, noise_correlation_s=0.1, belt_centred=True)
     trial = made.trial
     assert trial.participant == BODY
     assert trial.truth["contact"]["stiffness_npm"] == 7e4
