@@ -74,3 +74,34 @@ def test_pinid_urdf_loads_neither_meshcat_nor_the_bridge(tmp_path):
         "                              'pinid.replay') if m in sys.modules]))")
     assert json.loads(out.splitlines()[-1]) == []
     assert (tmp_path / "f1.urdf").read_text().lstrip().startswith("<")
+
+
+def test_identify_takes_keywords_after_the_trial():
+    """``identify(trial, *, …)``: a call cannot bind a setting by position."""
+    import inspect
+
+    from pinid.identification import identify
+
+    parameters = list(inspect.signature(identify).parameters.values())
+    assert parameters[0].name == "trial"
+    assert parameters[0].kind is inspect.Parameter.POSITIONAL_OR_KEYWORD
+    assert len(parameters) > 1
+    positional = [p.name for p in parameters[1:] if p.kind is not inspect.Parameter.KEYWORD_ONLY]
+    assert positional == []
+    with pytest.raises(TypeError, match="positional"):
+        identify(None, "ipopt")
+
+
+def test_identify_and_the_command_line_share_their_defaults():
+    """``pinid identify`` without flags runs what ``identify(trial)`` runs: the same first
+    seed (one constant), starts, start gains, swing path and backend."""
+    import inspect
+
+    from pinid.cli import build_parser
+    from pinid.identification import FIRST_SEED, identify
+
+    library = {name: p.default for name, p in inspect.signature(identify).parameters.items()}
+    args = build_parser().parse_args(["identify", "trial.json", "-o", "result.json"])
+    assert library["seed"] == args.seed == FIRST_SEED
+    for name in ("starts", "starts_from", "swing_path", "backend"):
+        assert getattr(args, name) == library[name], name

@@ -51,7 +51,7 @@ def test_the_wide_bounds_identification_fits_measured_walking():
     from pinid.gains import WIDE_GAIN_BOUNDS
     from pinid.identification import Formulation
 
-    result = pinid.identify(window(5.0), starts=1,
+    result = pinid.identify(window(5.0), starts=1, seed=0,
                             formulation=Formulation(gain_bounds=dict(WIDE_GAIN_BOUNDS)))
     best = result.best
     assert best is not None and best.status == "converged", [s.status for s in result.starts]

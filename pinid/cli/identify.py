@@ -59,7 +59,7 @@ def formulation_from_args(args: argparse.Namespace):
 
 
 def add_parser(subcommands) -> argparse.ArgumentParser:
-    from ..identification.formulation import CONTACT_ROWS, Formulation
+    from ..identification.formulation import CONTACT_ROWS, FIRST_SEED, Formulation
 
     parser = subcommands.add_parser("identify", help="identify controller gains from a trial")
     parser.add_argument("trial", metavar="TRIAL", help="a pinid trial file")
@@ -69,7 +69,8 @@ def add_parser(subcommands) -> argparse.ArgumentParser:
                         help="start gains: the data-driven estimate and copies perturbed "
                              "around it (informed, default), uniform within the bounds as the "
                              "paper (random), or a synthetic trial's truth (truth)")
-    parser.add_argument("--seed", type=int, default=1, help="seed of the first start")
+    parser.add_argument("--seed", type=int, default=FIRST_SEED,
+                        help=f"seed of the first start (default {FIRST_SEED})")
     parser.add_argument("--workers", type=int, default=1, help="parallel processes")
     parser.add_argument("--swing-path", default="auto", choices=("auto", "stored", "fit"),
                         help="swing-path shape: stored with the trial, fitted to its swings, or "

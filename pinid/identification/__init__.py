@@ -27,7 +27,7 @@ import importlib
 
 _EXPORTS: dict[str, tuple[str, ...]] = {
     "backend": ("ACCEPTABLE_STOP", "identification_backend"),
-    "formulation": ("LEG_ROWS", "Formulation"),
+    "formulation": ("FIRST_SEED", "LEG_ROWS", "Formulation"),
     "objective": ("TORQUE", "TORQUE_RATE", "TRACKING", "tracking_objective"),
     "problem": ("check_trial", "closed_loop_problem", "resolve_swing_path", "trial_swing_path"),
     "start": ("StartStrategy", "draw_gains", "identification_problem", "initial_guess",

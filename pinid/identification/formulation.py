@@ -24,6 +24,11 @@ LEG_ROWS: tuple[int, ...] = tuple(COORDINATES.index(name) for name in LEG_JOINTS
 
 CONTACT_ROWS: tuple[str, ...] = ("all", "agreeing")
 
+FIRST_SEED: int = 1
+"""The seed of an identification's first start unless one is given (its starts use ``seed,
+seed + 1, …``): the one default of :func:`~pinid.identification.identify` and ``pinid identify
+--seed``, kept here because the command line reads it without loading the identification."""
+
 
 def _range_error(name: str, value, expected: str) -> InputError:
     return InputError(name, f"{value} is out of range", expected)

@@ -18,7 +18,7 @@ from ..swing_path import SwingPath
 from ..trial import Trial
 from .backend import identification_backend
 from .diagnostics import gains_on_bound, joint_rms_deg, noise_level_deg
-from .formulation import LEG_ROWS, Formulation
+from .formulation import FIRST_SEED, LEG_ROWS, Formulation
 from .problem import check_trial, resolve_swing_path
 from .result import IdentificationResult, StartResult, fit_metrics
 from .start import StartStrategy, draw_gains, identification_problem
@@ -137,9 +137,10 @@ def start_gains(trial: Trial, model: GaitModel, swing_path: SwingPath, starts: i
 
 def identify(
     trial: Trial,
+    *,
     backend: str | Backend = "ipopt",
     starts: int = 10,
-    seed: int = 0,
+    seed: int = FIRST_SEED,
     workers: int = 1,
     model: GaitModel | None = None,
     swing_path: SwingPath | str = "auto",
@@ -151,13 +152,14 @@ def identify(
 ) -> IdentificationResult:
     """Identify the controller gains of ``trial`` from ``starts`` seeded starts.
 
-    Starts use seeds ``seed, seed + 1, …``; their gains are ``initial_gains[i]`` when given,
-    else chosen by ``starts_from`` (:func:`start_gains`: the informed estimate and perturbed
-    copies by default, ``"random"`` for the paper's uniform draws within the bounds,
-    ``"truth"`` on synthetic trials); states from the low-passed data with a smooth random
-    perturbation, prepared by ``strategy`` (:class:`StartStrategy`) and solved as
-    ``formulation`` (:class:`Formulation`) says. With ``workers > 1`` they run in parallel
-    local processes.
+    Every argument after ``trial`` is keyword-only. Starts use seeds ``seed, seed + 1, …``
+    (default :data:`~pinid.identification.formulation.FIRST_SEED`, as ``pinid identify``);
+    their gains are ``initial_gains[i]`` when given, else chosen by ``starts_from``
+    (:func:`start_gains`: the informed estimate and perturbed copies by default, ``"random"``
+    for the paper's uniform draws within the bounds, ``"truth"`` on synthetic trials); states
+    from the low-passed data with a smooth random perturbation, prepared by ``strategy``
+    (:class:`StartStrategy`) and solved as ``formulation`` (:class:`Formulation`) says. With
+    ``workers > 1`` they run in parallel local processes.
 
     ``swing_path``: a :class:`SwingPath`; ``"fit"`` — the S2 fit of the trial's own swings;
     ``"stored"`` — the path stored with the trial (synthetic trials store the one their
