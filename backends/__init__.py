@@ -1,4 +1,5 @@
-"""backends: NLP solvers behind one small interface (knows NLPs, never gait).
+"""backends: NLP solvers behind one small interface (it knows NLPs and nothing of the
+application that poses them).
 
 >>> from backends import get_backend
 >>> res = get_backend("ipopt", tol=1e-8).solve(nlp)

@@ -5,11 +5,11 @@ iterations, and a multi-start solves NLPs that differ only in their starting poi
 share a built solver when :func:`structure_key` says their f, g (and residuals) graphs are the
 same expression; bounds, ``x0`` and ``p_value`` are passed at each call, so they may differ.
 
-Measured on a 10-s (501-node) gait identification with the derivatives of the flattened
-graph: the key costs 0.1 s, the IPOPT build 60 s and 2.1 GB; saving the built solver to disk
-took 62 s (a 1.9 GB file) and loading it 44 s, so solvers are shared in memory only, not cached
-on disk. With node-by-node derivatives (:mod:`backends.separable`) the same build takes about
-1 s once the node functions are compiled (they are cached on disk, :mod:`backends.compiled`).
+The key costs far less than a build. A built solver of a large NLP with the derivatives of the
+flattened graph is a file of gigabytes that takes about as long to save and load as to build,
+so solvers are shared in memory only, not cached on disk. With node-by-node derivatives
+(:mod:`backends.separable`) a build is quick once the node functions are compiled (those are
+cached on disk, :mod:`backends.compiled`).
 """
 
 from __future__ import annotations
@@ -51,10 +51,10 @@ def structure_key(nlp: NLP) -> str | None:
 class SolverCache:
     """A least-recently-used store of built solvers, at most ``max_entries`` of them.
 
-    ``max_entries`` bounds memory: a 10-s gait identification's IPOPT solver holds about
-    2 GB, but a solver built with other options for the same structure borrows its graph and
-    derivatives and holds little more (the six a polished three-stage identification
-    builds: three graphs). 0 disables sharing.
+    ``max_entries`` bounds memory: the IPOPT solver of a large NLP can hold gigabytes, but a
+    solver built with other options for the same structure borrows its graph and derivatives
+    and holds little more (the default, 6, holds three structures with two option sets each).
+    0 disables sharing.
     """
 
     def __init__(self, max_entries: int = 6):

@@ -1,10 +1,10 @@
 """Small SX Functions compiled to C once and kept on disk.
 
 CasADi's SX virtual machine interprets each instruction; the same function generated as C and
-compiled with ``gcc -O1`` runs 8–14× faster (measured: the Lagrangian Hessian of one gait node,
-26,213 instructions, 98 ms → 7 ms over 500 nodes; compiling it takes about 5 s). Compiling the
-*flattened* graph of a whole NLP is impractical (a 101-node gait NLP wrote an 84 MB C file that
-gcc had not compiled after 10 minutes), so only per-node functions are compiled.
+compiled with ``gcc -O1`` runs about an order of magnitude faster, for a compile of seconds per
+function. Compiling the *flattened* graph of a whole NLP is impractical (its C file grows with
+the number of nodes, and gcc takes far longer on it than the solve would), so only per-node
+functions are compiled.
 
 A compiled function is stored under a digest of its serialized graph and CasADi's version
 (so a changed model, grid step or pinid release gets its own), in :func:`cache_dir`. It is

@@ -152,8 +152,8 @@ class IpoptBackend(Backend):
     def _build(self, nlp: NLP, warm: bool, sibling: ca.Function | None = None) -> ca.Function:
         """``nlpsol`` for ``nlp``. A ``sibling`` (a solver of the same structure built with
         other options) lends its oracle and derivative functions, so only IPOPT's options
-        are new: a 10-s gait identification's second solver then builds in seconds instead
-        of the ~55 s of expanding the graph and generating its Hessian again."""
+        are new: the second solver then skips expanding the graph and generating its Hessian
+        again, the bulk of a build."""
         ipopt = dict(self.ipopt_options)
         if warm:
             ipopt.setdefault("warm_start_init_point", "yes")
@@ -174,8 +174,8 @@ class IpoptBackend(Backend):
             exact = ipopt.get("hessian_approximation", "exact") == "exact"
             for option, function in derivative_functions(nlp, exact, self.compile_nodes).items():
                 opts.setdefault(option, function)
-        # With node derivatives only f and g come from the oracle: expanding it (3 s for a
-        # 10-s gait NLP) would not pay, so it is expanded only on request.
+        # With node derivatives only f and g come from the oracle: expanding it would cost
+        # more than it saves, so it is expanded only on request.
         expand = self.expand if node_derivatives else self.expand is not False
         if nlp.symbolic_type is ca.MX and expand:
             try:
@@ -256,8 +256,8 @@ class IpoptBackend(Backend):
 def _expanded(nlp: NLP) -> dict:
     """``nlp``'s f and g as one SX graph (raises RuntimeError when the MX is not expandable).
 
-    Measured on a 501-node gait identification: IPOPT's iterations 3.2× faster than on the MX
-    graph (Lagrangian Hessian 72 ms instead of 466 ms per evaluation) for 25 s of building.
+    On large NLPs IPOPT's iterations run several times faster on the SX graph than on the MX
+    one (its Lagrangian Hessian evaluates faster), for a one-off cost of building it.
     """
     inputs = [nlp.x] + ([nlp.p] if nlp.p is not None else [])
     base = ca.Function(f"{nlp.name}_base", inputs, [nlp.f, nlp.g]).expand()

@@ -1,4 +1,4 @@
-"""Standard NLP test problems (no gait): Hock-Schittkowski, an infeasible one, cart-pole.
+"""Standard NLP test problems: Hock-Schittkowski, an infeasible one, cart-pole.
 
 Each builder returns a :class:`TestProblem` holding the :class:`~backends.nlp.NLP` and what is
 known about its solution.

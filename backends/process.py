@@ -4,16 +4,12 @@ OpenBLAS that ships in the casadi wheel).
 MUMPS allocates its factorisation workspace anew at every factorisation (several per IPOPT
 iteration when IPOPT corrects the inertia). glibc serves blocks that large with ``mmap`` and
 gives them back with ``munmap``, so every factorisation pays for zero-filling fresh pages in
-the kernel. Measured on a 10-s gait identification (2 cores): 4.5 of MUMPS's 5.7 CPU s over
-25 iterations were system time, and keeping freed memory in the heap cut the wall time of the
-linear solves by 25–30 % (5.1 → 3.9 s at 1,001 nodes, 1.31 → 0.99 s at 251). casadi's
-OpenBLAS starts one thread per core; on 2 cores the second thread only spun in the kernel
-(system time 1.2 → 0.0 s with one thread, the same wall time) and takes a core from whatever
-else runs, for example a study's other start. Limiting it is not the default: the thread count
-changes MUMPS's rounding, and a closed loop that sits between two solutions may then end in the
-other one (measured: the 1.70-m, 62-kg synthetic trial at 1.6 m/s converged in 135 instead of
-150 iterations to a different motion, on which the default starts no longer recovered the
-gains). Keeping freed memory changes no iterate.
+the kernel: on large NLPs most of MUMPS's CPU time can be system time, and keeping freed
+memory in the heap makes the linear solves markedly faster. casadi's OpenBLAS starts one
+thread per core; on few cores the extra threads mostly spin in the kernel and take a core
+from whatever else runs, for example another solve in parallel. Limiting them is not the
+default: the thread count changes MUMPS's rounding, and an NLP whose iterates pass between two
+local solutions may then end in the other one. Keeping freed memory changes no iterate.
 """
 
 from __future__ import annotations

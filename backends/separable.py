@@ -15,8 +15,8 @@ NLP's sparsity by one constant sparse matrix each::
     ∂g/∂x = R · blockdiag(∂φ_k/∂z) · S_x
     ∇²_xx (μᵀg) = S_xᵀ · blockdiag(∇²_zz (μ_kᵀφ_k)) · S_x,   μ = Rᵀλ
 
-instead of differentiating the whole flattened graph. Measured on a 10-s gait identification
-(9,954 unknowns): the flat SX Hessian has 13.4 M instructions and takes 28 s to generate.
+instead of differentiating the whole flattened graph, whose Hessian grows to millions of
+instructions and takes long to generate on NLPs of thousands of unknowns.
 Rows after the first m and the objective are differentiated as a flat SX graph (they are
 cheap there: tracking terms and priors).
 """
@@ -162,9 +162,8 @@ def _scatter(left: sparse.csc_matrix, right: sparse.csr_matrix, rows: np.ndarray
 
 
 COMPILE_FROM_NODES = 300
-"""``compile="auto"`` compiles the node derivatives when the groups have this many nodes in all
-(a 6-s trial at 50 Hz has 301): compiling takes seconds per function, which small problems do
-not win back."""
+"""``compile="auto"`` compiles the node derivatives when the groups have this many nodes in all:
+compiling takes seconds per function, which small problems do not win back."""
 COMPILE_GROUP_NODES = 20
 """With ``compile="auto"``, groups of fewer nodes stay interpreted."""
 

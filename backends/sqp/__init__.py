@@ -46,9 +46,8 @@ QP at iterate x with multipliers lam (CasADi sign convention, L = f + lam_g'g + 
   schedule), each to a barrier KKT error of mu (IPOPT: 10 mu) or 60 iterations, every
   step keeping 1 % of the distance to each bound (fraction to the boundary); then the SQP
   proper.  The barrier keeps the iterates off the bounds while they become feasible, as
-  IPOPT's do: on pinid's identification stages the SQP alone ends in other local minima
-  than IPOPT (the gains not recovered); with the phase, S1's and F1's first starts
-  recover them.
+  IPOPT's do: from starts far from feasible, an SQP without it can end in other local
+  minima than IPOPT's; with it, its iterates follow a path closer to IPOPT's.
   ``barrier_mu_init=0`` turns it off.
 * Termination (:mod:`.termination`): IPOPT-like scaled KKT error <= tol with
   constr_viol_tol, dual_inf_tol, compl_inf_tol is the only "converged" by default; an

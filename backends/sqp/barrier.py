@@ -11,17 +11,13 @@ fraction-to-the-boundary rule, Waechter & Biegler, Math. Program. 106, 2006, eq.
 trial point leaves the interior.  Each phase is an ordinary :class:`~backends.sqp.loop.
 SqpLoop` on a :class:`BarrierModel`, whose objective, gradient and Hessian carry the
 barrier; the phase ends at a barrier KKT error of ``barrier_tol_factor`` x mu (IPOPT's
-kappa_epsilon, 10 there; 1 here, measured on F1's first wrong start) or after
-``barrier_phase_max_iter`` iterations.  The SQP proper starts from
+kappa_epsilon, 10 there; 1 here, a tighter phase that follows the central path more
+closely) or after ``barrier_phase_max_iter`` iterations.  The SQP proper starts from
 the last phase's point.
 
-Measured from the same starts (the local minimum each solver ends in): pinid's fixed-gain
-identification stage (S1, 10 s, start 0 of the slow tests) — the SQP alone 12.677, IPOPT
-12.249, with the phase 12.347 (222 iterations in all; the identification from there recovers
-the gains, as from IPOPT's, though with 30 iterations per phase the stage ends lower, at
-12.296, and the identification does not); the paper formulation's far start
-(``bench/backends.py --problems gait-id``) — the SQP alone 1.2367 (three gains on their
-bounds), IPOPT 0.5261, with the phase 0.4202.
+Where an NLP has several local minima, which one a solver ends in depends on its path: from
+a start far from feasible, the SQP alone can end in a different (and higher) minimum than
+IPOPT, and with the phase it ends in one near IPOPT's.  ``bench/backends.py`` compares them.
 """
 
 from __future__ import annotations

@@ -230,9 +230,8 @@ class SqpLoop:
         """A QP stopped by OSQP's iteration limit or inaccurate: once more with 10x the
         iterations; an inaccurate answer is kept if the retry is worse.  The retry of an
         inaccurate answer starts from it; after the iteration limit it starts cold (x = y =
-        0, rho reset): ADMM had stalled from where it started (measured on F1's wrong start
-        1, SQP iteration 249: from its warm start 44,000 iterations did not solve the QP, cold
-        12,000 did)."""
+        0, rho reset): ADMM had stalled from where it started, and a warm start can keep it
+        stalled for many times the iterations a cold start needs."""
         qres = out.qres
         stalled = "maximum iter" in qres.status
         if qres.ok or not (stalled or qres.status == "solved inaccurate"):

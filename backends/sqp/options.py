@@ -47,8 +47,8 @@ class TerminationOptions:
     dual_inf_tol: float = 1.0  # max unscaled stationarity error |grad L|_inf
     compl_inf_tol: float = 1e-4  # max unscaled complementarity |lam * slack|
     max_iter: int = 3000  # SQP iterations (each accepted, rejected or restoration step);
-    # IPOPT's limit (with 500, F1's and S1's wrong starts 1 and 2 ended at the limit in
-    # the slow last stage of the identification, KKT error 1e-6 to 1e-4)
+    # IPOPT's limit (a few hundred can end slow final approaches at KKT errors of 1e-6 to
+    # 1e-4, short of tol)
     acceptable_tol: float = 1e-6  # scaled KKT error of the "acceptable" level
     acceptable_iter: int = 0  # acceptable iterations in a row that stop as "converged"
     # (0: never; a solve then converges only at tol, as its status says)
@@ -124,8 +124,8 @@ class GlobalisationOptions:
     filter_gamma_theta: float = 1e-5  # filter margin on the violation theta = ||viol(g)||_1
     filter_gamma_f: float = 1e-8  # filter margin on f (x theta)
     filter_theta_max: float = 1.0  # largest violation accepted (x max(1, theta at x0));
-    # IPOPT's 1e4 let the first step from a feasible identification start (multipliers 0)
-    # throw the gains and end at a violation of 4.6 (measured on S1's 10-s trial)
+    # IPOPT's 1e4 lets the first step from a feasible start with zero multipliers move far
+    # from it and end at a large violation
     filter_theta_min: float = 1e-4  # below this violation (x max(1, theta at x0)) a step
     # that decreases f must satisfy Armijo's condition on f (an "f-type" step)
     filter_s_theta: float = 1.1  # switching-condition exponent on theta
@@ -204,8 +204,8 @@ class QPOptions:
     direct_update_max_solves: int = 16  # an active set this few solves with the last
     # factorisation away (one per changed bound or row, two if it couples, counted since
     # the factorisation) is solved through a Schur complement instead of a new
-    # factorisation (16: 325 factorisations and 252 updates where 0 took 576, the 10-s
-    # default identification); 0: always factorise
+    # factorisation (most corrections change a few indices, so this saves many
+    # factorisations; ``bench/backends.py --options`` compares); 0: always factorise
 
     def __post_init__(self):
         _coerce(self)
@@ -254,11 +254,10 @@ class BarrierOptions:
     barrier_mu_factor: float = 0.2  # mu <- min(factor mu, mu ** power) (IPOPT's kappa_mu)
     barrier_mu_power: float = 1.5  # (IPOPT's theta_mu)
     barrier_tol_factor: float = 1.0  # a phase ends at barrier KKT error <= this x mu
-    # (IPOPT's kappa_eps is 10; with 10, F1's first wrong start ended its fixed-gain stage
-    # at f 13.607 and the identification in another minimum, RMS 0.577 deg, Kp_hip
-    # +142 %; with 1: f 13.184 and recovered, RMS 0.449 deg)
-    barrier_phase_max_iter: int = 60  # SQP iterations per barrier problem at most (30: S1's
-    # start 0 ends in another minimum, Kd_hip +415 %; 60: recovered)
+    # (IPOPT's kappa_eps is 10; a looser phase leaves the central path earlier, and on NLPs
+    # with several local minima the SQP then more often ends in another one)
+    barrier_phase_max_iter: int = 60  # SQP iterations per barrier problem at most (fewer
+    # cut phases short and, as a looser tolerance, can lead to another local minimum)
     barrier_infeasible_start_only: bool = True  # skip the phase from a start that meets
     # the constraints (max violation <= constr_viol_tol): the phase is for becoming feasible
     fraction_to_boundary: float = 0.99  # a step keeps this fraction of the distance to
