@@ -53,14 +53,6 @@ def test_walking5_excerpt_is_a_walking_trial(walking5):
     assert 1.7 < walking5.window_s[1] - walking5.window_s[0] < 1.9
 
 
-def test_map_naming_a_missing_label_is_refused(tmp_path):
-    text = (MAPS / "opensim_walking.toml").read_text().replace('"RKJC"', '"RKNEE_X"')
-    path = tmp_path / "map.toml"
-    path.write_text(text)
-    with pytest.raises(InputError, match="RKNEE_X"):
-        read_c3d_trial(WALKING5, load_marker_map(path), mass_kg=72.0, height_m=1.8)
-
-
 def test_bad_maps_name_the_field():
     legs = {s: {"hip": "A", "knee": "B", "ankle": "C", "heel": "D", "toe": "E"}
             for s in ("right", "left")}
@@ -73,19 +65,93 @@ def test_bad_maps_name_the_field():
     assert not unmeasured.trunk_measured
 
 
-def test_bad_files_and_missing_body(tmp_path, capsys):
-    not_c3d = tmp_path / "notes.c3d"
-    not_c3d.write_text("not a c3d file\n")
-    truncated = tmp_path / "truncated.c3d"
-    truncated.write_bytes(WALKING5.read_bytes()[:5000])
+def _no_plates(c3d) -> None:
+    c3d["parameters"]["FORCE_PLATFORM"]["USED"]["value"] = [0]
+
+
+def _plate_2_origin_moved(c3d) -> None:  # its sensor 0.4 m off along x: the COP leaves it
+    c3d["parameters"]["FORCE_PLATFORM"]["ORIGIN"]["value"][0, 1] += 400.0
+
+
+def _bad_input(case: str, tmp_path: Path) -> tuple[Path, Path]:
+    """A bad C3D file (or map) made from the walking5 excerpt: (file, marker map)."""
+    markers = MAPS / "opensim_walking.toml"
+    data = WALKING5.read_bytes()
+    path = tmp_path / f"{case}.c3d"
+    if case == "header only":
+        path.write_bytes(data[:300])
+    elif case == "truncated data":
+        path.write_bytes(data[:-3000])
+    elif case == "text":
+        path.write_text("frame,RHJC_x,RHJC_y\n1,0.1,0.2\n")
+    elif case == "binary":  # a C3D-like first word, then noise
+        noise = np.random.default_rng(0).integers(0, 256, 20000, dtype=np.uint8)
+        path.write_bytes(b"\x02\x50" + noise.tobytes())
+    elif case == "missing label":
+        path = WALKING5
+        markers = tmp_path / "map.toml"
+        markers.write_text((MAPS / "opensim_walking.toml").read_text().replace(
+            '"RKJC"', '"RKNEE_X"'))
+    elif case == "no plates, no EVENT group":
+        _edit(WALKING5, path, _no_plates)
+    elif case == "centre of pressure outside":
+        _edit(WALKING5, path, _plate_2_origin_moved)
+    return path, markers
+
+
+BAD_INPUT = {  # case: what the one-line error must say
+    "header only": ["file:", "truncated (300 bytes)"],
+    "truncated data": ["file:", "truncated (208968 bytes", "501 frames need 211488"],
+    "text": ["file:", "not a C3D file"],
+    "binary": ["file:", "cannot be read as C3D"],
+    "missing label": ["right.knee:", "'RKNEE_X'", "walking5_excerpt.c3d lacks", "RKJC"],
+    "no plates, no EVENT group": ["events:", "no EVENT group and no force plates",
+                                  "cannot be found", "--events-from markers"],
+    "centre of pressure outside": ["plate 2:", "centre of pressure (-0.092, 0.543) m",
+                                   "outside the plate", "from 2.384 to 2.964 s"],
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_INPUT))
+def test_bad_c3d_input_gets_a_one_line_error(case, tmp_path, capsys):
+    path, markers = _bad_input(case, tmp_path)
+    out = tmp_path / "trial.json"
+    code = main(["import", "c3d", str(path), "--markers", str(markers), "--mass", "72",
+                 "--height", "1.8", "-o", str(out)])
+    captured = capsys.readouterr()
+    err = captured.err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and not out.exists()
+    assert err.startswith("pinid: error: ") and "Traceback" not in err
+    for expected in BAD_INPUT[case]:
+        assert expected in err, (expected, err)
+
+
+def test_no_plates_no_event_group_reads_with_marker_events(walking5, tmp_path):
+    """--events-from markers: the heel and toe markers alone give the events the plates gave,
+    within 40 ms (the plates' median shift of the marker events is about 30 ms here); a heel
+    strike at the window's first samples may be lost (no peak at an edge)."""
+    path = _edit(WALKING5, tmp_path / "no_plates.c3d", _no_plates)
+    imported = read_c3d_trial(path, load_marker_map(MAPS / "opensim_walking.toml"),
+                              mass_kg=72.0, height_m=1.8, events_from="markers")
+    assert imported.plates == 0 and imported.event_source.startswith("the markers")
+    found = 0
+    for side in "rl":
+        for kind in ("heel_strike_s", "toe_off_s"):
+            ours = getattr(imported.trial.events[side], kind)
+            plates = getattr(walking5.trial.events[side], kind)
+            nearest = np.array([np.min(np.abs(plates - t)) for t in ours])
+            assert np.all(nearest < 0.04), (side, kind, nearest)
+            found += ours.size
+    assert found >= 7
+
+
+def test_missing_body_and_long_gap(tmp_path, capsys):
     markers = str(MAPS / "opensim_walking.toml")
     out = str(tmp_path / "t.json")
-    for path, expected in ((not_c3d, "not a C3D file"), (truncated, "truncated"),
-                           (WALKING5, "mass_kg")):
-        code = main(["import", "c3d", str(path), "--markers", markers, "--height", "1.8",
-                     "-o", out])
-        err = capsys.readouterr().err.strip()
-        assert code == 2 and expected in err and len(err.splitlines()) == 1
+    code = main(["import", "c3d", str(WALKING5), "--markers", markers, "--height", "1.8",
+                 "-o", out])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "mass_kg" in err and "--mass KG" in err and len(err.splitlines()) == 1
     code = main(["import", "c3d", str(WALKING5), "--markers", markers, "--mass", "72",
                  "--height", "1.8", "--start", "1.72", "--duration", "1.5", "-o", out])
     err = capsys.readouterr().err

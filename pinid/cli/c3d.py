@@ -29,9 +29,10 @@ def add_import_format(formats) -> None:
                      help="sample rate of the trial (default 50 Hz, the identification's)")
     c3d.add_argument("--max-gap", type=float, default=0.1, metavar="S",
                      help="longest marker gap to fill (default 0.1 s)")
-    c3d.add_argument("--events-from", choices=("auto", "plates"), default="auto",
+    c3d.add_argument("--events-from", choices=("auto", "plates", "markers"), default="auto",
                      help="auto: the file's EVENT group if any, else plates and markers "
-                          "(default); plates: ignore the EVENT group")
+                          "(default); plates: ignore the EVENT group; markers: the heel and "
+                          "toe markers alone (for a file with neither EVENT group nor plates)")
     c3d.add_argument("--name", help="trial name (default: the file's stem)")
     c3d.add_argument("-o", "--output", required=True, metavar="FILE", help="trial file")
     c3d.set_defaults(func=run_import)

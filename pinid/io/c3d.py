@@ -39,7 +39,9 @@ per leg, the file's labels of each landmark; a list of labels means their midpoi
   0.05 body weights (:mod:`pinid.events`), the contact given to the foot nearest the centre of
   pressure; the steps off the plates from the markers (heel strike at the heel's most forward
   point relative to the hips, toe-off at the toe's most backward point), shifted by the median
-  time from these marker events to the plates' own for the steps on the plates;
+  time from these marker events to the plates' own for the steps on the plates. A file with
+  neither an EVENT group nor a plate contact in the window is refused unless the events are
+  asked from the markers alone (``events_from="markers"``, unshifted);
 - mass and height: the file's ``PROCESSING`` Bodymass and Height where present, else given.
 """
 
@@ -71,6 +73,9 @@ HARRINGTON: dict[str, str] = {"r": "RHJC (Harrington)", "l": "LHJC (Harrington)"
 SIDE_SECTIONS: dict[str, str] = {"r": "right", "l": "left"}
 DEFAULT_MAX_GAP_S = 0.1
 UNIT_M: dict[str, float] = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}
+EVENT_SOURCES: tuple[str, ...] = ("auto", "plates", "markers")
+"""``events_from`` choices: the EVENT group if any, else the plates (with the markers for the
+steps off them); the plates (and markers) whatever the group; the heel and toe markers alone."""
 KINEMATIC_MATCH_S = 0.15
 """A plate event replaces the marker-based event of the same kind within this time (s)."""
 
@@ -97,6 +102,15 @@ class MarkerMap:
     @property
     def file_labels(self) -> tuple[str, ...]:
         return tuple(n for n in self.labels if n not in HARRINGTON.values())
+
+    def fields_of(self, label: str) -> tuple[str, ...]:
+        """The map's fields (``right.knee``, ``trunk.top``, ``pelvis.left_asis``) naming
+        ``label``."""
+        fields = [f"{SIDE_SECTIONS[side]}.{landmark}" for side, leg in self.legs.items()
+                  for landmark, names in leg.items() if label in names]
+        fields += ["trunk.top"] if label in self.trunk_top else []
+        fields += [f"pelvis.{key}" for key, names in self.pelvis.items() if label in names]
+        return tuple(fields)
 
     @property
     def trunk_measured(self) -> bool:
@@ -423,7 +437,10 @@ def _plate_contacts(content: C3DContent, weight_n: float, feet: dict[str, np.nda
             low, high = corners.min(axis=0) - 0.05, corners.max(axis=0) + 0.05
             if np.any(cop < low) or np.any(cop > high):
                 raise C3DError(f"plate {k + 1}", f"centre of pressure ({cop[0]:.3f}, "
-                               f"{cop[1]:.3f}) m lies outside the plate", "a calibrated plate")
+                               f"{cop[1]:.3f}) m lies outside the plate in the contact from "
+                               f"{t[first]:.3f} to {t[end - 1]:.3f} s",
+                               "a plate whose CORNERS, ORIGIN and calibration match its "
+                               "analogs")
             middle = 0.5 * (t[first] + t[end - 1])
             distance = {s: np.linalg.norm(np.array([np.interp(middle, content.time_s, f[:, i])
                                                     for i in (0, 1)]) - cop)
@@ -517,6 +534,22 @@ def _agreement(file_events: dict[str, GaitEvents], plate_events: dict[str, GaitE
     return (len(differences), max(differences)) if differences else None
 
 
+def _no_events(content: C3DContent, hit: int, window: tuple[float, float]) -> None:
+    """Raise the error of a file whose gait events cannot be found."""
+    group = ("no EVENT group" if content.events is None
+             else "an EVENT group (ignored by --events-from plates)")
+    plates = ("no force plates" if not content.plates
+              else f"{len(content.plates)} force plates, none loaded above "
+              f"{CONTACT_THRESHOLD_BW:g} body weights" if not hit
+              else f"no contact of its force plates inside the window {window[0]:.3f}–"
+              f"{window[1]:.3f} s")
+    raise C3DError("events", f"{content.path.name} has {group} and {plates}: its gait "
+                   "events cannot be found", "an EVENT group with Foot Strike/Foot Off "
+                   "(or RHS/LTO ...) events, force plates, or --events-from markers (heel "
+                   "strikes and toe-offs from the heel and toe markers, tens of ms less "
+                   "accurate)")
+
+
 @dataclass(frozen=True)
 class ImportedC3D:
     """A trial read from a C3D file and what the reading found."""
@@ -577,18 +610,19 @@ def read_c3d_trial(path: str | os.PathLike, marker_map: MarkerMap,
 
     ``start_s`` is in the file's time (s, the first frame's number over the rate);
     ``mass_kg`` and ``height_m`` override the file's parameters; ``events_from``: ``"auto"``
-    (the ``EVENT`` group if any, else the plates and markers) or ``"plates"`` (ignore the group).
+    (the ``EVENT`` group if any, else the plates and markers), ``"plates"`` (ignore the group)
+    or ``"markers"`` (the heel and toe markers alone, for files without group or plates).
     """
-    if events_from not in ("auto", "plates"):
-        raise C3DError("events_from", f"is {events_from!r}", "auto or plates")
+    if events_from not in EVENT_SOURCES:
+        raise C3DError("events_from", f"is {events_from!r}", ", ".join(EVENT_SOURCES))
     check_number("rate_hz", rate_hz, 20.0, 200.0, "Hz")
     check_number("max_gap_s", max_gap_s, 0.0, 10.0, "s")
     content = read_c3d(path)
     for label in marker_map.file_labels:
         if label not in content.markers:
-            raise C3DError("markers", f"the map names the label {label!r}, which "
-                           f"{content.path.name} lacks", "labels of the file: "
-                           + ", ".join(list(content.markers)[:12])
+            raise C3DError(", ".join(marker_map.fields_of(label)) or "markers",
+                           f"names the label {label!r}, which {content.path.name} lacks",
+                           "labels of the file: " + ", ".join(list(content.markers)[:12])
                            + (" ..." if len(content.markers) > 12 else ""))
     if marker_map.pelvis:
         import dataclasses
@@ -663,7 +697,8 @@ def read_c3d_trial(path: str | os.PathLike, marker_map: MarkerMap,
     weight = participant.mass_kg * GRAVITY_MPS2
     grid_time = grid - grid[0]
     feet = {s: 0.5 * (landmark(s, "heel") + landmark(s, "toe")) for s in SIDES}
-    plate_events, hit = _plate_contacts(content, weight, feet) if content.plates else (
+    use_plates = events_from != "markers" and bool(content.plates)
+    plate_events, hit = _plate_contacts(content, weight, feet) if use_plates else (
         {s: GaitEvents(np.array([]), np.array([])) for s in SIDES}, 0)
     agreement = None
     if content.events is not None and events_from == "auto":
@@ -680,10 +715,14 @@ def read_c3d_trial(path: str | os.PathLike, marker_map: MarkerMap,
         for s in SIDES:
             events[s], count = _merged(kinematic[s], plate_events[s], offsets)
             replaced += count
-        source = (f"the plates ({replaced} events, 0.05 body weights) and the markers "
-                  f"(shifted to the plates by {1000 * offsets['heel_strike_s']:+.0f} ms at "
-                  f"heel strike, {1000 * offsets['toe_off_s']:+.0f} ms at toe-off)"
-                  if replaced else "the markers (no plate contact)")
+        if events_from == "markers":
+            source = "the markers (heel's most forward, toe's most backward point)"
+        elif not replaced:
+            _no_events(content, hit, window)
+        else:
+            source = (f"the plates ({replaced} events, 0.05 body weights) and the markers "
+                      f"(shifted to the plates by {1000 * offsets['heel_strike_s']:+.0f} ms "
+                      f"at heel strike, {1000 * offsets['toe_off_s']:+.0f} ms at toe-off)")
     events = _window_events(events, float(grid[0]), float(grid[-1]))
     trial = Trial(participant, grid_time, np.zeros(len(grid)), q, events,
                   name=_safe_name(name or content.path.stem),
