@@ -9,10 +9,12 @@ participant; ``tests/data`` holds a 20-s excerpt, windows 5 and 15 of it). Each 
 ``--duration`` seconds from its start (the table's own time). Configurations:
 
 - ``default``: ``pinid identify``'s defaults;
+- ``release``: the paper's gain bounds, then released to the wide ones where the solution holds
+  a gain on one of them (``pinid identify --release``);
 - ``wide``: the defaults with PD gains down to 1 (``pinid identify --gain-bounds wide``);
 - ``paper``: the gait paper's problem (``Formulation.paper()``: a torque per node, no contact
   constraints, the paper's gain bounds; ``pinid identify --torque-knots 1
-  --no-contact-constraints --gain-bounds paper``).
+  --no-contact-constraints --gain-bounds paper --no-release``).
 
 Printed per window and configuration: R², the lowest per-joint R² and its joint, RMS, every
 gain with its standard error or the bound it sits on, iterations and wall time; then per
@@ -40,7 +42,8 @@ from pinid.io.atomic import write_text_atomic  # noqa: E402
 from pinid.io.table import load_table_map, read_table_trial  # noqa: E402
 
 CONFIGS = {"default": Formulation, "paper": Formulation.paper,
-           "wide": lambda: Formulation(gain_bounds=dict(WIDE_GAIN_BOUNDS))}
+           "wide": lambda: Formulation(gain_bounds=dict(WIDE_GAIN_BOUNDS)),
+           "release": lambda: Formulation(released_gain_bounds=dict(WIDE_GAIN_BOUNDS))}
 DEFAULT_MAP = REPO / "examples" / "maps" / "vu_moore2013.toml"
 
 

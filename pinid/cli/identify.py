@@ -53,9 +53,11 @@ def formulation_from_args(args: argparse.Namespace):
 
     contact = {"contact_margin_bw": None} if args.no_contact_constraints else {}
     bounds = WIDE_GAIN_BOUNDS if args.gain_bounds == "wide" else PAPER_GAIN_BOUNDS
+    released = {"released_gain_bounds": dict(WIDE_GAIN_BOUNDS) if args.release else None}
     return Formulation(torque_knot_interval=args.torque_knots,
                        torque_knots_at_phase_changes=args.phase_knots,
-                       contact_rows=args.contact_rows, gain_bounds=dict(bounds), **contact)
+                       contact_rows=args.contact_rows, gain_bounds=dict(bounds),
+                       **contact, **released)
 
 
 def add_parser(subcommands) -> argparse.ArgumentParser:
@@ -91,6 +93,10 @@ def add_parser(subcommands) -> argparse.ArgumentParser:
                         help="PD gain bounds: the gait paper's (Kp 500-5000 N m/rad, Kd "
                              "100-1000 N m s/rad; default) or wide (from 1: measured walking, "
                              "whose swing knees are nearly passive)")
+    parser.add_argument("--release", action=argparse.BooleanOptionalAction,
+                        default=default(Formulation, "released_gain_bounds") is not None,
+                        help="release the gains held on a --gain-bounds bound to the wide "
+                             "bounds: " + field_help(Formulation, "released_gain_bounds"))
     parser.add_argument("--full-solve", action="store_true",
                         help="IPOPT: solve every stage to tol in one solve, without the stop "
                              "at the acceptable level and the polish from there (slower)")

@@ -78,6 +78,14 @@ class Formulation:
     gain_bounds: dict[str, tuple[float, float]] = setting(
         text="bounds of each gain (its units); gains not named keep pinid.gains.GAIN_BOUNDS",
         factory=lambda: dict(GAIN_BOUNDS))
+    released_gain_bounds: dict[str, tuple[float, float]] | None = setting(
+        text="bounds the gains are released to when the solution within gain_bounds holds a "
+        "gain on one of them: the identification is solved again from that solution within "
+        "these (a continuation). The paper's bounds keep a wrong start's first solve in the "
+        "truth's basin; the released ones let a measured swing knee, nearly passive, go below "
+        "the paper's lower ends. A range narrower than gain_bounds' keeps gain_bounds' ends; "
+        "None: no release",
+        default=None)
 
     def __post_init__(self) -> None:
         if self.torque_knot_interval is not None and not 1 <= self.torque_knot_interval <= 50:
@@ -104,13 +112,24 @@ class Formulation:
                              f"distinct rows 0 to {len(COORDINATES) - 1}")
         object.__setattr__(self, "tracked", tracked)
         object.__setattr__(self, "gain_bounds", _gain_bounds(self.gain_bounds))
+        if self.released_gain_bounds is not None:
+            released = _gain_bounds(self.released_gain_bounds, "released_gain_bounds")
+            object.__setattr__(self, "released_gain_bounds", {  # never narrower than before
+                name: (min(low, self.gain_bounds[name][0]), max(high, self.gain_bounds[name][1]))
+                for name, (low, high) in released.items()})
+
+    @property
+    def final_gain_bounds(self) -> dict[str, tuple[float, float]]:
+        """The bounds the identified gains finally lie within: the released ones where set
+        (a gain on one of them is held there), else ``gain_bounds``."""
+        return self.released_gain_bounds or self.gain_bounds
 
     @classmethod
     def paper(cls) -> Formulation:
         """The gait paper's problem: a free torque per node, no contact constraints, the
         paper's gain bounds (:data:`pinid.gains.PAPER_GAIN_BOUNDS`)."""
         return cls(torque_knot_interval=None, contact_margin_bw=None,
-                   gain_bounds=dict(PAPER_GAIN_BOUNDS))
+                   gain_bounds=dict(PAPER_GAIN_BOUNDS), released_gain_bounds=None)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -121,14 +140,14 @@ class Formulation:
         return cls(**known_fields(cls, data))
 
 
-def _gain_bounds(given) -> dict[str, tuple[float, float]]:
+def _gain_bounds(given, field: str = "gain_bounds") -> dict[str, tuple[float, float]]:
     unknown = sorted(set(given) - set(GAIN_NAMES))
     if unknown:
-        raise InputError("gain_bounds", f"names unknown gains {', '.join(unknown)}",
+        raise InputError(field, f"names unknown gains {', '.join(unknown)}",
                          ", ".join(GAIN_NAMES))
     bounds = {**GAIN_BOUNDS, **{n: (float(b[0]), float(b[1])) for n, b in given.items()}}
     for name, (low, high) in bounds.items():
         if not low < high:
-            raise InputError(f"gain_bounds.{name}", f"({low}, {high}) is empty",
+            raise InputError(f"{field}.{name}", f"({low}, {high}) is empty",
                              "lower < upper")
     return {name: bounds[name] for name in GAIN_NAMES}

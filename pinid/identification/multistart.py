@@ -21,7 +21,7 @@ from .diagnostics import gains_on_bound, joint_rms_deg, noise_level_deg
 from .formulation import FIRST_SEED, LEG_ROWS, Formulation
 from .problem import check_trial, resolve_swing_path
 from .result import IdentificationResult, StartResult, fit_metrics
-from .start import StartStrategy, draw_gains, identification_problem
+from .start import StartStrategy, draw_gains, identification_problem, releasable, released_gains
 from .uncertainty import gain_standard_errors
 
 
@@ -49,6 +49,8 @@ def solve_start(trial: Trial, model: GaitModel, swing_path: SwingPath, seed: int
         problem, initial_gains, iterations = identification_problem(
             trial, model, swing_path, seed, given, formulation, strategy, solver)
         result = solver.solve(problem.nlp)
+        problem, result, iterations = _released(problem, result, iterations, formulation,
+                                                solver)
     except Exception as error:  # noqa: BLE001 - a failed start is recorded, never fatal
         return StartResult(seed, "failed", float("nan"), {}, initial_gains.to_dict(),
                            float("nan"), float("nan"), 0, time.perf_counter() - start,
@@ -59,7 +61,7 @@ def solve_start(trial: Trial, model: GaitModel, swing_path: SwingPath, seed: int
     r2, rms, per_joint = fit_metrics(identified, measured)
     grf = _contact_forces(model, q, values["v"], trial.belt_speed_mps)
     gains = Gains.from_array(values["gains"]).to_dict()
-    on_bound = gains_on_bound(gains, formulation.gain_bounds)
+    on_bound = gains_on_bound(gains, formulation.final_gain_bounds)
     standard_errors: dict[str, float | None] = {}
     if result.converged:
         try:  # the gains on a bound held there: their linearised errors mean nothing
@@ -76,6 +78,23 @@ def solve_start(trial: Trial, model: GaitModel, swing_path: SwingPath, seed: int
                        gains_on_bound=on_bound)
 
 
+def _released(problem, result, iterations: int, formulation: Formulation, solver: Backend):
+    """(problem, result, iterations before ``result``'s) after the release of the gains held
+    on a bound that ``formulation.released_gain_bounds`` widens: solved again from ``result``
+    within the released bounds, kept unless that solve fails."""
+    if not result.converged:
+        return problem, result, iterations
+    gains = Gains.from_array(problem.unpack(result.x)["gains"]).to_dict()
+    if not releasable(gains, formulation.gain_bounds, formulation.released_gain_bounds):
+        return problem, result, iterations
+    wider = released_gains(problem, result.x, formulation.released_gain_bounds)
+    again = solver.solve(wider.nlp)
+    if again.status.value not in ("converged", "iteration_limit") or not np.isfinite(
+            again.objective):
+        return problem, result, iterations + again.iterations
+    return wider, again, iterations + result.iterations
+
+
 def _worker(args):
     return solve_start(*args)
 
@@ -86,10 +105,9 @@ START_SPREAD: dict[str, float] = {"P1": 0.0, "P2": 0.0, "Kp_hip": 0.25, "Kd_hip"
                                   "Kp_knee": 0.25, "Kd_knee": 0.25}
 """Relative log-normal spread of the starts perturbed around the informed estimate or the truth:
 the copies keep P1, P2 at the centre and vary the PD gains, which the data estimate least.
-Measured on 10-s synthetic trials at 0.8, 1.2 and 1.6 m/s (``bench/basins.py``): the P1
-estimate was 13–29 % off the truth (P2 6–9 %) and the NLP corrected it each time, while copies
-that also moved P1, P2 by 5 % left the truth's basin on two of three trials (RMS 0.99° and
-1.16° against the truth's 0.51°); with P1, P2 kept, the same PD draws stayed in it."""
+The NLP corrects an informed P1, P2 tens of percent off the truth, but copies that also move
+P1, P2 by a few percent can leave the truth's basin, while the same PD draws with P1, P2 kept
+stay in it (``bench/basins.py`` measures both)."""
 
 
 def perturbed_gains(centre: Gains, count: int, seed: int,

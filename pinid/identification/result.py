@@ -205,7 +205,7 @@ class IdentificationResult:
                          _data_noise(data.get("data_noise")))
             for start, saved_start in zip(starts, data["starts"], strict=True):
                 if "gains_on_bound" not in saved_start:  # a file from before the flags
-                    _flag_bounds(start, result.formulation.gain_bounds)
+                    _flag_bounds(start, result.formulation.final_gain_bounds)
         except (KeyError, TypeError) as error:
             raise InputError("result", f"is malformed ({error})",
                              "a file written by IdentificationResult.save") from None

@@ -26,6 +26,7 @@ from ..settings import known_fields, setting
 from ..swing_path import SwingPath
 from ..trial import Trial
 from .backend import identification_backend
+from .diagnostics import gains_on_bound
 from .formulation import Formulation
 from .problem import check_trial, closed_loop_problem
 
@@ -122,13 +123,35 @@ def held_gains(problem: ClosedLoopProblem) -> ClosedLoopProblem:
 
     IPOPT turns fixed variables into parameters (``fixed_variable_treatment``), so this is the
     closed loop with fixed gains, but its NLP has the identification's structure: the two
-    stages share one built solver (``backends.cache``), which saves a build of 30–60 s per
-    10-s trial.
+    stages share one built solver (``backends.cache``), which saves a build per trial (the
+    costliest part of a short solve).
     """
     index, _ = problem.variables.locate("gains")
     lbx, ubx = np.array(problem.nlp.lbx, float), np.array(problem.nlp.ubx, float)
     lbx[index] = ubx[index] = np.asarray(problem.nlp.x0, float)[index]
     return dataclasses.replace(problem, nlp=dataclasses.replace(problem.nlp, lbx=lbx, ubx=ubx))
+
+
+def released_gains(problem: ClosedLoopProblem, x: np.ndarray,
+                   bounds: dict[str, tuple[float, float]]) -> ClosedLoopProblem:
+    """``problem`` started at its solution ``x`` with the gains' bounds widened to ``bounds``
+    (the same NLP structure, so the same built solver)."""
+    index, _ = problem.variables.locate("gains")
+    lbx, ubx = np.array(problem.nlp.lbx, float), np.array(problem.nlp.ubx, float)
+    lbx[index] = [bounds[name][0] for name in GAIN_NAMES]
+    ubx[index] = [bounds[name][1] for name in GAIN_NAMES]
+    return dataclasses.replace(problem, nlp=dataclasses.replace(
+        problem.nlp, lbx=lbx, ubx=ubx, x0=np.asarray(x, float)))
+
+
+def releasable(gains: dict[str, float], bounds: dict[str, tuple[float, float]],
+               released: dict[str, tuple[float, float]] | None) -> list[str]:
+    """The gains held on a side of ``bounds`` that ``released`` widens."""
+    if released is None:
+        return []
+    return [name for name, side in gains_on_bound(gains, bounds).items()
+            if (released[name][0] < bounds[name][0] if side == "lower"
+                else released[name][1] > bounds[name][1])]
 
 
 def staged_start(trial: Trial, smooth: Trial, model: GaitModel, swing_path: SwingPath,
