@@ -37,9 +37,8 @@ OPEN_LOOP_TORQUE_BOUND_NM = EFFORT_LIMIT_NM
 IPOPT_OPTIONS = {"mumps_pivot_order": 2}
 """IPOPT options pinid solves its closed loops with (synthesis and identification; a user's
 options override them). MUMPS's approximate-minimum-fill ordering (2) instead of its automatic
-choice: IPOPT's own work per iteration on the identification NLP 126 against 173 ms at 501
-nodes and 233 against 375 ms at 1001 (the same at 101; ``pinid`` session measurements with
-30 and 20 iterations from the same point)."""
+choice: on the identification NLP of hundreds of nodes and more it cuts IPOPT's own work per
+iteration by about a third (on small ones it makes no difference)."""
 
 
 def check_closed_loop_backend(backend: Backend) -> Backend:
@@ -349,8 +348,8 @@ def build_closed_loop_problem(
     and no high-frequency content that could follow measurement noise. With
     ``torque_knots_at_phase_changes`` there are knots also on both sides of every toe-off and
     heel strike (:func:`phase_change_nodes`), so the torques may change slope where the
-    contacts change (measured: M5's 6-s synthetic closed loop at 1.2 m/s ends at IPOPT's
-    iteration limit without them and converges in 50 iterations with them).
+    contacts change: without them a closed loop may find no torques that follow the contact
+    changes, and end at the solver's iteration limit.
     """
     nodes = len(time_s)
     h = float(time_s[1] - time_s[0])

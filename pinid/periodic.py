@@ -225,10 +225,10 @@ def periodic_gait(
 
     With ``direct_start`` the gait is also solved once from the sinusoidal guess at the target
     speed, and the converged solve of lower objective is kept: the continuation alone leads
-    some bodies (Table 1's F1 and M3 at 1.2 m/s) into a crouched toe-walk on the ankle's
-    plantarflexion limit, about 12 % more effort than the heel-to-toe gait the direct solve
-    finds. ``info["start"]`` says which start won. ``tracking_weight`` goes to every solve
-    (:func:`solve_periodic_gait`). Raises :class:`PinidError` if neither converges.
+    some bodies into a crouched toe-walk on the ankle's plantarflexion limit, at more effort
+    than the heel-to-toe gait the direct solve finds. ``info["start"]`` says which start won.
+    ``tracking_weight`` goes to every solve (:func:`solve_periodic_gait`). Raises
+    :class:`PinidError` if neither converges.
     """
     speeds = np.linspace(0.4, belt_speed_mps, continuation_steps) if belt_speed_mps > 0.4 \
         else [belt_speed_mps]

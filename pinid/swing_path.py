@@ -137,7 +137,7 @@ def compare_orders(swings, leg_length_m: float, orders=range(1, 7)) -> dict[int,
 
 def measured_swings(trial, thigh_m: float, shank_m: float):
     """Measured swings ``(t, x, z)`` of a trial: the ankle relative to the pelvis (m) from each
-    toe-off to the next heel strike (S2's input)."""
+    toe-off to the next heel strike (the input of the paper's S2 fit)."""
     swings = []
     for side in ("r", "l"):
         events = trial.events[side]

@@ -150,8 +150,8 @@ def belt_speed_profile(time_s: np.ndarray, mean_mps: float,
 
     The first and last half second ramp in and out, so the trial starts and ends at
     ``mean_mps``. With ``centred`` the perturbation is centred under the ramp, so the mean is
-    ``mean_mps``; without, the mean is off by up to 0.08 m/s (the trials pinid's recovery tests
-    were measured on).
+    ``mean_mps``; without, the mean is off by up to 0.08 m/s (the default, which the recovery
+    tests' synthetic trials keep).
     """
     from scipy.signal import butter, sosfiltfilt  # imported here: it takes a second to load
 
@@ -291,8 +291,8 @@ def closed_loop_backend(backend: str | Backend = "ipopt", **options) -> Backend:
 
     IPOPT takes the dynamics' derivatives node by node (``separable=True``, its default;
     :mod:`backends.separable`) and the rest on the expanded SX graph (``expand=None``): the
-    same iterations cost 2.2× as much on the MX graph (``expand=False``; ``bench/synth.py
-    --duration 4``: 37.1 s against 16.8 s).
+    same iterations cost about twice as much on the MX graph (``expand=False``;
+    ``bench/synth.py`` measures it).
     """
     if not isinstance(backend, str):
         return check_closed_loop_backend(backend)

@@ -15,7 +15,7 @@ DEMO_DURATION_S = 6.0
 DEMO_MAX_ITERATIONS = 500
 DEMO_STARTS = 2
 DEMO_PARTICIPANT = Participant(height_m=1.80, mass_kg=75.0, name="S1", sex="male")
-"""A generic 1.80 m, 75 kg man (the body of the benchmark and of the S1 identification test)."""
+"""A generic 1.80 m, 75 kg man (the body of the benchmark and of the identification tests)."""
 
 
 def _segment_table(participant) -> None:

@@ -9,12 +9,10 @@ until IPOPT's iteration limit. ``acceptable_stop`` ends each solve at IPOPT's ac
 polish borrows the first solver's derivatives (``backends.ipopt``), so it costs its iterations
 only.
 
-Measured on 10-s synthetic trials, informed start, seed 1: S1's last stage took 3,000
-iterations to end at IPOPT's limit in one solve, and 203 + 13 iterations to converge with the
-polish (``tol`` 1e-8), RMS 0.4426° against 0.4427°. On the 0.8-m/s trial the early stop alone
-stopped before Kp_knee reached its bound (Kd_knee 146 % above the truth instead of 56 %: the
-trial not recovered); the polish took 19 iterations to the full solve's answer (Kp_knee on its
-bound, Kd_knee +55.6 %, RMS 0.4464°). ``bench/identify.py`` and ``bench/basins.py`` measure it.
+The polish matters: the early stop alone can end before a gain reaches the bound it sits on
+at the full solve's answer, with the other gains still far from it; the polish reaches that
+answer in few iterations. With it the identification ends where one solve to ``tol`` ends, in
+a fraction of the iterations. ``bench/identify.py`` and ``bench/basins.py`` measure it.
 """
 
 from __future__ import annotations
@@ -26,7 +24,8 @@ from ..closed_loop import IPOPT_OPTIONS, check_closed_loop_backend
 __all__ = ["ACCEPTABLE_STOP", "POLISH_MAX_ITERATIONS", "identification_backend"]
 
 POLISH_MAX_ITERATIONS = 500
-"""Iteration cap of the polish after the acceptable stop (measured: 13 and 19 iterations)."""
+"""Iteration cap of the polish after the acceptable stop (a polish usually needs far fewer:
+it starts close to the answer)."""
 
 ACCEPTABLE_STOP = {"acceptable_tol": 1e-4, "acceptable_iter": 15,
                    "acceptable_obj_change_tol": 1e-5}

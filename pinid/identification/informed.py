@@ -41,20 +41,18 @@ solved within the gain bounds (``scipy.optimize.lsq_linear``).
 Velocities come from backward differences of the low-passed angles, as the collocation's
 kinematic rows define them: raw 0.5° noise at 50 Hz would put about 0.5 m/s of noise on ẋ_p.
 
-Measured on a 6-s synthetic trial (1.80 m, 75 kg, 1.2 m/s, 0.5° noise, true gains known):
+Why these choices (``bench/basins.py`` measures where the estimate starts the identification):
 
-- from the true motion, velocities and torques, P1, P2 by ``"heel_strike"`` come out +2.0 /
-  −1.7 % (PD tracking error at touchdown), by ``"path"`` +10 / −6 %; the PD least squares at
-  the true P1, P2 gives all four PD gains to 1e-9.
-- from the noisy angles, ``"heel_strike"`` fails (P1 +200 %): the model's velocities at the
-  touchdown node carry the impact transient (29 % of the knee velocity's power lies above
-  6 Hz), so the low-passed ẋ_p there is off by about 0.2 m/s, more than its step-to-step
-  spread (0.12 m/s), and x_p and ẋ_p are 0.94 correlated across steps. ``"path"`` at 4 Hz:
-  +10 / −6 % — the default.
-- the swing PD fit on noisy angles explains none of the inverse-dynamics torques (residual
-  above the torques' RMS, gains on the bounds), because tracking errors of about a degree
-  are not resolved by the data; the start then takes :data:`PD_FALLBACK`. From that start the
-  identification reached the truth's basin (``bench/basins.py``).
+- on exact data (true motion, velocities and torques) ``"heel_strike"`` is the more accurate
+  estimate of P1, P2 (only the PD tracking error at touchdown separates the foot from its
+  target), and the PD least squares at the true P1, P2 returns the PD gains exactly.
+- on noisy angles ``"heel_strike"`` fails: the velocities at the touchdown node carry the
+  impact transient, so the low-passed ẋ_p there is off by more than its step-to-step spread,
+  and x_p and ẋ_p are strongly correlated across steps. ``"path"`` averages over the swing
+  and stays within tens of percent — the default; the NLP corrects that much.
+- the swing PD fit on noisy angles explains little of the inverse-dynamics torques, because
+  tracking errors of about a degree are not resolved by the data; the start then takes
+  :data:`PD_FALLBACK`.
 """
 
 from __future__ import annotations
@@ -75,9 +73,8 @@ from ..phases import PhaseSchedule, Swing, phase_schedule
 from ..swing_path import SwingPath
 
 DEFAULT_CUTOFF_HZ = 4.0
-"""Low-pass (Hz) of the angles before differencing. Measured on a 6-s synthetic trial
-(1.80 m, 1.2 m/s, 0.5° noise), ``"path"`` method: P1 / P2 errors +8 / −8 % at 3 Hz, +10 / −6 %
-at 4 Hz, +18 / −10 % at 6 Hz (the stage-0 cutoff), +39 / −19 % at 12 Hz."""
+"""Low-pass (Hz) of the angles before differencing: below the stage-0 cutoff, since the
+``"path"`` estimate of P1, P2 loses accuracy as more of the noise passes."""
 DEFAULT_METHOD = "path"
 FOOT_PLACEMENT_METHODS = ("heel_strike", "path")
 MIN_STEPS = 3

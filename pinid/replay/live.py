@@ -102,8 +102,8 @@ def serve(source: Any, speed: float = 1.0, fps: float = DEFAULT_FPS, block: bool
     if not block:
         return _start_viewer(source, speed, fps, open_browser, print_fn)
     # Ctrl-C and SIGTERM set a flag rather than raise: Python prints and swallows a
-    # KeyboardInterrupt that lands inside a finalizer, a flag cannot be lost (one clean-clone
-    # run saw the CLI ignore a Ctrl-C for 20 s). A Ctrl-C during start-up stops right after it.
+    # KeyboardInterrupt that lands inside a finalizer (the CLI then ignores that Ctrl-C), a
+    # flag cannot be lost. A Ctrl-C during start-up stops right after it.
     stop = threading.Event()
     handled = ((signal.SIGINT, signal.SIGTERM)
                if threading.current_thread() is threading.main_thread() else ())

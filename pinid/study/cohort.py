@@ -59,8 +59,8 @@ def draw_true_gains(participants: Sequence[str], speeds_mps: Sequence[float], se
 
 
 def paper_periods(duration_s: float) -> tuple[Period, ...]:
-    """S5's three periods for a main period of ``duration_s``: period 1 = [0, D], period 2 =
-    [0, 2D] (contains period 1), period 3 = [2D, 3D] (apart from both)."""
+    """The three periods of the gait paper's S5 for a main period of ``duration_s``: period
+    1 = [0, D], period 2 = [0, 2D] (contains period 1), period 3 = [2D, 3D] (apart from both)."""
     return (Period(0.0, duration_s), Period(0.0, 2 * duration_s),
             Period(2 * duration_s, 3 * duration_s))
 
@@ -70,7 +70,8 @@ def table1_study(participants: Sequence[str] | None = None,
                  periods: bool = True, starts: int = 10, seed: int = 1,
                  name: str = "table1") -> Study:
     """The synthetic Table-1 cohort (all nine participants unless ``participants`` names some)
-    at ``speeds_mps``; with ``periods``, S5's three periods (the trials are then 3 × longer)."""
+    at ``speeds_mps``; with ``periods``, the paper's three periods (S5; the trials are then
+    3 × longer)."""
     table1 = pipeline.table1_participants()
     chosen = list(participants) if participants else list(table1)
     for name_ in chosen:

@@ -121,8 +121,8 @@ def synthesize(study: Study, trial: TrialSpec, periodic: dict[str, Any]):
 
     backend = study.backend
     if backend == "ipopt":
-        # Expanded to one SX graph (as pinid synth) a 2-s closed loop took 10.9 s of CPU
-        # against 39.7 s on the MX graph.
+        # Expanded to one SX graph (as pinid synth): the closed loop's iterations cost several
+        # times less than on the MX graph.
         backend = closed_loop_backend("ipopt", expand=study.ipopt_expand)
     person = participant(study.participants[trial.participant])
     with gait_model(person) as model:
