@@ -183,79 +183,12 @@ def derivative_functions(nlp, hessian: bool = True,
     n_p = 0 if p is None else p.numel()
     xs, ps = ca.MX.sym("x", nlp.n), ca.MX.sym("p", n_p)
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", nlp.m)
-
-    # The flat part: f and the rows after m, one SX graph.
     inputs = [x] + ([p] if p is not None else [])
-    rest = ca.Function("rest", inputs, [nlp.f, nlp.g[m:]]).expand()
-    x_sx, p_sx = ca.SX.sym("x", nlp.n), ca.SX.sym("p", n_p)
-    f_sx, g_sx = rest(*([x_sx] + ([p_sx] if p is not None else [])))
-    lam_f_sx, lam_rest_sx = ca.SX.sym("lam_f"), ca.SX.sym("lam_rest", nlp.m - m)
-    lagrangian = lam_f_sx * f_sx + ca.dot(lam_rest_sx, g_sx)
-    # One function per use, so a gradient or Jacobian call does not also evaluate the Hessian.
-    flat_gradient = ca.Function("flat_gradient", [x_sx, p_sx], [f_sx, ca.gradient(f_sx, x_sx)])
-    flat_jacobian = ca.Function("flat_jacobian", [x_sx, p_sx], [ca.jacobian(g_sx, x_sx)])
-    flat_hessian = ca.Function("flat_hessian", [x_sx, p_sx, lam_f_sx, lam_rest_sx],
-                               [ca.triu(ca.hessian(lagrangian, x_sx)[0])])
-
-    # The separable part: per-group affine inputs, node Jacobians and Hessians.
-    selections, node_inputs, jac_nodes, hess_nodes = [], [], [], []
-    jac_rows, jac_cols, hess_rows, hess_cols, hess_sources = [], [], [], [], []
-    out_offset = in_offset = value_offset = 0
-    for group in rows.groups:
-        s_x, s_p, c = _affine(group.inputs, x, p)
-        selections.append(s_x)
-        K, n_z, n_out = group.nodes, group.inputs.shape[0], group.n_out
-        z_all = ca.mtimes(ca.DM(sparse.csc_matrix(s_x)), xs) + ca.DM(c)
-        if n_p:
-            z_all = z_all + ca.mtimes(ca.DM(sparse.csc_matrix(s_p)), ps)
-        node_inputs.append(ca.reshape(z_all, n_z, K))
-        z, d, out = _node_sx(group.function)
-        jac = ca.jacobian(out, z)
-        mu = ca.SX.sym("mu", n_out)
-        hess = ca.triu(ca.hessian(ca.dot(mu, out), z)[0])
-        node_jac = ca.Function("node_jacobian", [z, d], [ca.vertcat(*jac.nonzeros())])
-        node_hess = ca.Function("node_hessian", [z, d, mu], [ca.vertcat(*hess.nonzeros())])
-        jac_nodes.append(node_jac)
-        hess_nodes.append(node_hess)
-        node = np.arange(K)
-        jr, jc = jac.sparsity().get_triplet()
-        jac_rows.append((out_offset + node[:, None] * n_out + np.asarray(jr, int)).ravel())
-        jac_cols.append((in_offset + node[:, None] * n_z + np.asarray(jc, int)).ravel())
-        hr, hc = (np.asarray(a, int) for a in hess.sparsity().get_triplet())
-        # Each off-diagonal entry of the node's upper triangle stands for both (a, b), (b, a).
-        off = hr != hc
-        a, b = np.concatenate([hr, hc[off]]), np.concatenate([hc, hr[off]])
-        source = np.concatenate([np.arange(len(hr)), np.flatnonzero(off)])
-        hess_rows.append((in_offset + node[:, None] * n_z + a).ravel())
-        hess_cols.append((in_offset + node[:, None] * n_z + b).ravel())
-        hess_sources.append((value_offset + node[:, None] * len(hr) + source).ravel())
-        value_offset += len(hr) * K
-        out_offset += n_out * K
-        in_offset += n_z * K
-
+    flat_gradient, flat_jacobian, flat_hessian = _flat_derivatives(nlp, inputs, m, n_p)
+    nodes = _NodeDerivatives.of(rows, x, p, xs, ps)
     if compile is True or (compile == "auto" and rows.nodes >= COMPILE_FROM_NODES):
-        # Groups of a few nodes (a boundary node) are not worth a compiler run.
-        chosen = [i for i, group in enumerate(rows.groups)
-                  if compile is True or group.nodes >= COMPILE_GROUP_NODES]
-        functions = [jac_nodes[i] for i in chosen] + ([hess_nodes[i] for i in chosen]
-                                                      if hessian else [])
-        fast = iter(compiled_all(functions))
-        for i in chosen:
-            jac_nodes[i] = next(fast)
-        for i in chosen if hessian else ():
-            hess_nodes[i] = next(fast)
-
-    s_x_all = sparse.vstack(selections, format="csr")
-    jac_pattern, jac_scatter = _scatter(rows.row_map, s_x_all, np.concatenate(jac_rows),
-                                        np.concatenate(jac_cols), upper=False)
-    s_x_t = sparse.csc_matrix(s_x_all.T)
-    hess_pattern, hess_scatter = _scatter(s_x_t, s_x_all, np.concatenate(hess_rows),
-                                          np.concatenate(hess_cols), upper=True)
-    # The mirrored entries share their node value: fold the columns back onto the values.
-    sources = np.concatenate(hess_sources)
-    fold = sparse.csc_matrix((np.ones(len(sources)), (np.arange(len(sources)), sources)),
-                             shape=(len(sources), value_offset))
-    hess_scatter = sparse.csc_matrix(hess_scatter @ fold)
+        nodes.compile(rows, hessian, every_group=compile is True)
+    jac_pattern, jac_scatter, hess_pattern, hess_scatter = nodes.scatters(rows)
 
     p_args = [xs, ps]
     g_call = ca.Function("g", inputs, [nlp.g])(*([xs] + ([ps] if p is not None else [])))
@@ -263,7 +196,8 @@ def derivative_functions(nlp, hessian: bool = True,
     jac_rest = flat_jacobian(xs, ps)
     jac_values = ca.vertcat(*[ca.vec(jac_node.map(group.nodes, "serial")(
         z_k, ca.DM(np.asarray(group.data, float).reshape(-1, group.nodes))))
-        for jac_node, group, z_k in zip(jac_nodes, rows.groups, node_inputs, strict=True)])
+        for jac_node, group, z_k in zip(nodes.jac_nodes, rows.groups, nodes.node_inputs,
+                                        strict=True)])
     jac_sep = ca.MX(jac_pattern, ca.mtimes(ca.DM(jac_scatter), jac_values))
     options = {
         "grad_f": ca.Function("nlp_grad_f", p_args, [f_rest, grad_f], ["x", "p"],
@@ -272,17 +206,130 @@ def derivative_functions(nlp, hessian: bool = True,
                              ["x", "p"], ["g", "jac_g_x"]),
     }
     if hessian:
-        mu_all = ca.mtimes(ca.DM(sparse.csc_matrix(rows.row_map.T)), lam_g[:m])
-        values, start = [], 0
-        for hess_node, group, z_k in zip(hess_nodes, rows.groups, node_inputs, strict=True):
-            size = group.n_out * group.nodes
-            mu_k = ca.reshape(mu_all[start:start + size], group.n_out, group.nodes)
-            start += size
-            values.append(ca.vec(hess_node.map(group.nodes, "serial")(
-                z_k, ca.DM(np.asarray(group.data, float).reshape(-1, group.nodes)), mu_k)))
-        hess_sep = ca.MX(hess_pattern, ca.mtimes(ca.DM(hess_scatter), ca.vertcat(*values)))
+        hess_sep = ca.MX(hess_pattern, ca.mtimes(ca.DM(hess_scatter),
+                                                 nodes.hessian_values(rows, lam_g[:m])))
         hess_rest = flat_hessian(xs, ps, lam_f, lam_g[m:])
         options["hess_lag"] = ca.Function(
             "nlp_hess_l", [xs, ps, lam_f, lam_g], [hess_sep + hess_rest],
             ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
     return options
+
+
+def _flat_derivatives(nlp, inputs: list, m: int, n_p: int
+                      ) -> tuple[ca.Function, ca.Function, ca.Function]:
+    """(gradient, Jacobian, upper-triangle Lagrangian Hessian) of the flat part — f and the
+    rows after ``m`` — as one SX graph each, of (x, p[, lam_f, lam_rest])."""
+    rest = ca.Function("rest", inputs, [nlp.f, nlp.g[m:]]).expand()
+    x_sx, p_sx = ca.SX.sym("x", nlp.n), ca.SX.sym("p", n_p)
+    f_sx, g_sx = rest(*([x_sx] + ([p_sx] if nlp.p is not None else [])))
+    lam_f_sx, lam_rest_sx = ca.SX.sym("lam_f"), ca.SX.sym("lam_rest", nlp.m - m)
+    lagrangian = lam_f_sx * f_sx + ca.dot(lam_rest_sx, g_sx)
+    # One function per use, so a gradient or Jacobian call does not also evaluate the Hessian.
+    flat_gradient = ca.Function("flat_gradient", [x_sx, p_sx], [f_sx, ca.gradient(f_sx, x_sx)])
+    flat_jacobian = ca.Function("flat_jacobian", [x_sx, p_sx], [ca.jacobian(g_sx, x_sx)])
+    flat_hessian = ca.Function("flat_hessian", [x_sx, p_sx, lam_f_sx, lam_rest_sx],
+                               [ca.triu(ca.hessian(lagrangian, x_sx)[0])])
+    return flat_gradient, flat_jacobian, flat_hessian
+
+
+@dataclass(eq=False)
+class _NodeDerivatives:
+    """The separable part, group by group: each group's affine input selection and node
+    inputs (n_z × K, MX of the NLP's x, p), its node Jacobian and Hessian functions, and where
+    their nonzeros go (row, column and, for the mirrored Hessian entries, value indices)."""
+
+    selections: list
+    node_inputs: list
+    jac_nodes: list
+    hess_nodes: list
+    jac_rows: list
+    jac_cols: list
+    hess_rows: list
+    hess_cols: list
+    hess_sources: list
+    hess_values: int = 0
+
+    @classmethod
+    def of(cls, rows: SeparableRows, x, p, xs, ps) -> _NodeDerivatives:
+        parts = cls(*([] for _ in range(9)))
+        n_p = 0 if p is None else p.numel()
+        out_offset = in_offset = 0
+        for group in rows.groups:
+            s_x, s_p, c = _affine(group.inputs, x, p)
+            parts.selections.append(s_x)
+            K, n_z, n_out = group.nodes, group.inputs.shape[0], group.n_out
+            z_all = ca.mtimes(ca.DM(sparse.csc_matrix(s_x)), xs) + ca.DM(c)
+            if n_p:
+                z_all = z_all + ca.mtimes(ca.DM(sparse.csc_matrix(s_p)), ps)
+            parts.node_inputs.append(ca.reshape(z_all, n_z, K))
+            z, d, out = _node_sx(group.function)
+            jac = ca.jacobian(out, z)
+            mu = ca.SX.sym("mu", n_out)
+            hess = ca.triu(ca.hessian(ca.dot(mu, out), z)[0])
+            parts.jac_nodes.append(
+                ca.Function("node_jacobian", [z, d], [ca.vertcat(*jac.nonzeros())]))
+            parts.hess_nodes.append(
+                ca.Function("node_hessian", [z, d, mu], [ca.vertcat(*hess.nonzeros())]))
+            node = np.arange(K)
+            jr, jc = jac.sparsity().get_triplet()
+            parts.jac_rows.append((out_offset + node[:, None] * n_out + np.asarray(jr, int)
+                                   ).ravel())
+            parts.jac_cols.append((in_offset + node[:, None] * n_z + np.asarray(jc, int)
+                                   ).ravel())
+            parts._add_hessian_entries(hess, node, in_offset, n_z)
+            out_offset += n_out * K
+            in_offset += n_z * K
+        return parts
+
+    def _add_hessian_entries(self, hess, node: np.ndarray, in_offset: int, n_z: int) -> None:
+        hr, hc = (np.asarray(a, int) for a in hess.sparsity().get_triplet())
+        # Each off-diagonal entry of the node's upper triangle stands for both (a, b), (b, a).
+        off = hr != hc
+        a, b = np.concatenate([hr, hc[off]]), np.concatenate([hc, hr[off]])
+        source = np.concatenate([np.arange(len(hr)), np.flatnonzero(off)])
+        self.hess_rows.append((in_offset + node[:, None] * n_z + a).ravel())
+        self.hess_cols.append((in_offset + node[:, None] * n_z + b).ravel())
+        self.hess_sources.append((self.hess_values + node[:, None] * len(hr) + source).ravel())
+        self.hess_values += len(hr) * len(node)
+
+    def compile(self, rows: SeparableRows, hessian: bool, every_group: bool) -> None:
+        """Replace the node functions by compiled C (all groups with ``every_group``)."""
+        # Groups of a few nodes (a boundary node) are not worth a compiler run.
+        chosen = [i for i, group in enumerate(rows.groups)
+                  if every_group or group.nodes >= COMPILE_GROUP_NODES]
+        functions = [self.jac_nodes[i] for i in chosen] + (
+            [self.hess_nodes[i] for i in chosen] if hessian else [])
+        fast = iter(compiled_all(functions))
+        for i in chosen:
+            self.jac_nodes[i] = next(fast)
+        for i in chosen if hessian else ():
+            self.hess_nodes[i] = next(fast)
+
+    def scatters(self, rows: SeparableRows):
+        """(Jacobian pattern, its scatter, Hessian pattern, its scatter) into the NLP's
+        sparsity: the scatters map the stacked node values to the pattern's nonzeros."""
+        s_x_all = sparse.vstack(self.selections, format="csr")
+        jac_pattern, jac_scatter = _scatter(rows.row_map, s_x_all, np.concatenate(self.jac_rows),
+                                            np.concatenate(self.jac_cols), upper=False)
+        s_x_t = sparse.csc_matrix(s_x_all.T)
+        hess_pattern, hess_scatter = _scatter(s_x_t, s_x_all, np.concatenate(self.hess_rows),
+                                              np.concatenate(self.hess_cols), upper=True)
+        # The mirrored entries share their node value: fold the columns back onto the values.
+        sources = np.concatenate(self.hess_sources)
+        fold = sparse.csc_matrix((np.ones(len(sources)), (np.arange(len(sources)), sources)),
+                                 shape=(len(sources), self.hess_values))
+        return jac_pattern, jac_scatter, hess_pattern, sparse.csc_matrix(hess_scatter @ fold)
+
+    def hessian_values(self, rows: SeparableRows, lam_rows):
+        """The stacked node Hessian values at the multipliers ``lam_rows`` of the first m rows
+        (each node's mu = Rᵀλ)."""
+        mu_all = ca.mtimes(ca.DM(sparse.csc_matrix(rows.row_map.T)), lam_rows)
+        values, start = [], 0
+        for hess_node, group, z_k in zip(self.hess_nodes, rows.groups, self.node_inputs,
+                                         strict=True):
+            size = group.n_out * group.nodes
+            mu_k = ca.reshape(mu_all[start:start + size], group.n_out, group.nodes)
+            start += size
+            values.append(ca.vec(hess_node.map(group.nodes, "serial")(
+                z_k, ca.DM(np.asarray(group.data, float).reshape(-1, group.nodes)), mu_k)))
+        return ca.vertcat(*values)

@@ -262,8 +262,6 @@ class DirectKKT:
         damping, on the same active set, answers a refinement that stalls above the
         stationarity tolerance (a nearly singular K)."""
         n = self.n
-        J = self._jacobian(jnz)
-        H = self.hessian(hnz, gn)
         bounds = _Bounds(lo_g, up_g, lo_x, up_x)
         act_x, act_g = bounds.initial_active_set(act_x, act_g)
         act_x0, act_g0 = act_x.copy(), act_g.copy()
@@ -274,50 +272,27 @@ class DirectKKT:
         gscale = max(1.0, float(np.abs(gf).max(initial=0.0)))
         bscale = max(1.0, float(np.abs(np.concatenate(
             [lo_g[bounds.eq_g], lo_x[bounds.fix_x]])).max(initial=0.0)))
+        ftol, dtol = rtol * bscale * 10, rtol * gscale * 10
+        system = _KKTSystem(self._jacobian(jnz), self.hessian(hnz, gn), hnz, gn, gf, jnz,
+                            bounds)
         t0 = time.perf_counter()
         info = ""
         delta = float(delta0)
-        eps = 1e-9
         tries, budget = 0, max_tries
         while tries < budget:
             tries += 1
-            elim = act_x != 0
-            row_on = act_g != 0
-            t = np.where(act_x < 0, lo_x, np.where(act_x > 0, up_x, 0.0))
-            t = np.where(elim, t, 0.0)
-            b = np.where(act_g < 0, lo_g, np.where(act_g > 0, up_g, 0.0))
-            Kx, lu, delta = self._factor_corrected(hnz, gn, jnz, delta, eps, elim, row_on,
-                                                   max_delta_trials, delta_max)
-            if lu is None:
-                return None, delta, "inertia"
-            if delta > 0:
-                self.delta_last = delta
-            # ---- right-hand side and solve with iterative refinement (eps -> 0)
-            rx = -gf - (H @ t + delta * t)
-            rx[elim] = t[elim]
-            rg = b - J @ t
-            rg[~row_on] = 0.0
-            z = self._refined_solve(Kx, lu, np.concatenate([rx, rg]), eps, row_on, refine,
-                                    1e-1 * rtol * min(gscale, bscale))
-            d = z[:n]
-            y_g = np.where(row_on, z[n:], 0.0)
-            if not np.isfinite(z).all():
-                return None, delta, "nan"
-            # ---- the QP's KKT conditions (un-eliminated, no eps)
-            grad = gf + H @ d + delta * d + J.T @ y_g
-            y_x = np.where(elim, -grad, 0.0)
-            stat = float(np.abs(grad[~elim]).max(initial=0.0))
-            ftol, dtol = rtol * bscale * 10, rtol * gscale * 10
-            jd = J @ d
-            changes = bounds.corrections(act_x, act_g, d, jd, y_x, y_g, ftol, dtol)
-            feas = max(float(np.abs(jd - b)[row_on].max(initial=0.0)),
-                       float(np.abs(d - t)[elim].max(initial=0.0)))
-            drop_x, drop_g, add_lo, add_up, gadd_lo, gadd_up = changes
+            step, delta = self._active_set_step(
+                system, act_x, act_g, delta, max_delta_trials, delta_max, refine,
+                1e-1 * rtol * min(gscale, bscale), ftol, dtol)
+            if isinstance(step, str):
+                return None, delta, step
+            drop_x, drop_g, add_lo, add_up, gadd_lo, gadd_up = step.changes
             n_changes = int((drop_x | add_lo | add_up).sum() + (drop_g | gadd_lo | gadd_up).sum())
-            info = (f"try {tries - 1}: stat {stat:.1e} feas {feas:.1e} delta {delta:.1e} "
-                    f"changes {n_changes}" + (f" damped restarts {restarts}" if restarts else ""))
+            info = (f"try {tries - 1}: stat {step.stat:.1e} feas {step.feas:.1e} "
+                    f"delta {delta:.1e} changes {n_changes}"
+                    + (f" damped restarts {restarts}" if restarts else ""))
             if n_changes == 0:
-                if stat > dtol or feas > ftol:
+                if step.stat > dtol or step.feas > ftol:
                     if restarts < self.damped_restarts:
                         # refinement stalled on a nearly singular K: the same active set
                         # with delta x100 (at least 1e-4), a better conditioned K
@@ -326,13 +301,10 @@ class DirectKKT:
                         budget += 1
                         continue
                     return None, delta, "residual " + info
-                ymax = max(float(np.abs(y_g).max(initial=0.0)),
-                           float(np.abs(y_x).max(initial=0.0)))
-                if ymax > mult_max * gscale:  # nearly inconsistent linearisation: OSQP's
-                    return None, delta, f"multipliers {ymax:.1e} " + info  # infeasibility path
-                res = QPResult(True, "direct", d, y_g, y_x, 0, time.perf_counter() - t0,
-                               act_x=act_x.copy(), act_g=act_g.copy())
-                return res, delta, info
+                answer = _answer(step, act_x, act_g, mult_max * gscale, t0)
+                if isinstance(answer, str):
+                    return None, delta, answer + info
+                return answer, delta, info
             n_adds = int((add_lo | add_up).sum() + (gadd_lo | gadd_up).sum())
             if n_adds > blowup and restarts < self.damped_restarts:
                 restarts += 1
@@ -342,8 +314,7 @@ class DirectKKT:
                 seen.clear()
                 single = False
                 continue
-            if single:
-                changes = _least_index_change(changes)
+            changes = _least_index_change(step.changes) if single else step.changes
             _apply_corrections(act_x, act_g, changes)
             key = act_x.tobytes() + act_g.tobytes()
             if key in seen and not single:
@@ -353,6 +324,48 @@ class DirectKKT:
                 budget = tries + 2 * max_tries - 1  # (about twice the budget for them)
             seen.add(key)
         return None, delta, "active set " + info
+
+    def _active_set_step(self, system: _KKTSystem, act_x, act_g, delta: float,
+                         max_delta_trials: int, delta_max: float, refine: int,
+                         refine_tol: float, ftol: float, dtol: float
+                         ) -> tuple[_Step | str, float]:
+        """The QP on one active set: factorise its KKT matrix (inertia-corrected from
+        ``delta``), solve it with iterative refinement (eps -> 0) and test the QP's KKT
+        conditions.  Returns (the step, or why there is none; delta)."""
+        n, eps = self.n, 1e-9
+        H, J, gf, bounds = system.H, system.J, system.gf, system.bounds
+        lo_g, up_g, lo_x, up_x = bounds.lo_g, bounds.up_g, bounds.lo_x, bounds.up_x
+        elim = act_x != 0
+        row_on = act_g != 0
+        t = np.where(act_x < 0, lo_x, np.where(act_x > 0, up_x, 0.0))
+        t = np.where(elim, t, 0.0)
+        b = np.where(act_g < 0, lo_g, np.where(act_g > 0, up_g, 0.0))
+        Kx, lu, delta = self._factor_corrected(system.hnz, system.gn, system.jnz, delta, eps,
+                                               elim, row_on, max_delta_trials, delta_max)
+        if lu is None:
+            return "inertia", delta
+        if delta > 0:
+            self.delta_last = delta
+        # ---- right-hand side and solve with iterative refinement (eps -> 0)
+        rx = -gf - (H @ t + delta * t)
+        rx[elim] = t[elim]
+        rg = b - J @ t
+        rg[~row_on] = 0.0
+        z = self._refined_solve(Kx, lu, np.concatenate([rx, rg]), eps, row_on, refine,
+                                refine_tol)
+        d = z[:n]
+        y_g = np.where(row_on, z[n:], 0.0)
+        if not np.isfinite(z).all():
+            return "nan", delta
+        # ---- the QP's KKT conditions (un-eliminated, no eps)
+        grad = gf + H @ d + delta * d + J.T @ y_g
+        y_x = np.where(elim, -grad, 0.0)
+        stat = float(np.abs(grad[~elim]).max(initial=0.0))
+        jd = J @ d
+        changes = bounds.corrections(act_x, act_g, d, jd, y_x, y_g, ftol, dtol)
+        feas = max(float(np.abs(jd - b)[row_on].max(initial=0.0)),
+                   float(np.abs(d - t)[elim].max(initial=0.0)))
+        return _Step(d, y_g, y_x, stat, feas, changes), delta
 
     def least_squares_step(self, jnz, b, lo_x, up_x, rho, act_x, *, max_tries=20,
                            refine=20, rtol=1e-9):
@@ -397,6 +410,45 @@ class DirectKKT:
                                 slack=b - jd, act_x=act_x.copy()), info
             _apply_corrections(act_x, act_g, changes)
         return None, "active set " + info
+
+
+@dataclass
+class _KKTSystem:
+    """The QP that :meth:`DirectKKT.solve` solves on a sequence of active sets: its Jacobian
+    and Hessian (matrices and nonzeros), Gauss-Newton flag, gradient and bounds."""
+
+    J: sp.csc_matrix
+    H: sp.csc_matrix
+    hnz: np.ndarray
+    gn: bool
+    gf: np.ndarray
+    jnz: np.ndarray
+    bounds: _Bounds
+
+
+@dataclass
+class _Step:
+    """The QP's step on one active set: d, the multipliers of the rows and of the bounds,
+    the stationarity error and the violation of the active constraints, and the
+    corrections of the active set (:meth:`_Bounds.corrections`)."""
+
+    d: np.ndarray
+    y_g: np.ndarray
+    y_x: np.ndarray
+    stat: float
+    feas: float
+    changes: tuple
+
+
+def _answer(step: _Step, act_x, act_g, y_max: float, t0: float) -> QPResult | str:
+    """The QP's answer from a step that needs no correction, or why not: multipliers above
+    ``y_max`` (a nearly inconsistent linearisation: OSQP's infeasibility path)."""
+    ymax = max(float(np.abs(step.y_g).max(initial=0.0)),
+               float(np.abs(step.y_x).max(initial=0.0)))
+    if ymax > y_max:
+        return f"multipliers {ymax:.1e} "
+    return QPResult(True, "direct", step.d, step.y_g, step.y_x, 0, time.perf_counter() - t0,
+                    act_x=act_x.copy(), act_g=act_g.copy())
 
 
 @dataclass
