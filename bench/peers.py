@@ -78,6 +78,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from backends import NLP, get_backend  # noqa: E402
 from backends.separable import NodeGroup, SeparableRows  # noqa: E402
 from pinid.bridge import ModelFunctions, build_functions  # noqa: E402
+from pinid.closed_loop import IPOPT_OPTIONS  # noqa: E402
 
 TRUE_GAINS = np.array([[950.0, 175.0, 185.0, 50.0],
                        [45.0, 290.0, 60.0, 26.0]])
@@ -307,19 +308,29 @@ def build_problem(data: Park2004Data, body: Park2004Body = Park2004Body()) -> Pa
     return Park2004Problem(nlp, nodes)
 
 
-def identify(data: Park2004Data, body: Park2004Body = Park2004Body(), **ipopt) -> dict:
-    """Solve the identification with pinid's IPOPT backend (``ipopt``: its options)."""
+def identify(data: Park2004Data, body: Park2004Body = Park2004Body(),
+             options: dict | None = None) -> dict:
+    """Solve the identification with pinid's IPOPT backend (``options``: its options).
+
+    The backend builds its solver inside its first ``solve``; a second solve from the same
+    start with the built solver (the same iterations) times IPOPT alone, and the build is the
+    difference."""
     start = time.perf_counter()
     problem = build_problem(data, body)
-    built = time.perf_counter() - start
-    result = get_backend("ipopt", **ipopt).solve(problem.nlp)
+    nlp_s = time.perf_counter() - start
+    backend = get_backend("ipopt", **(options or {}))
+    result = backend.solve(problem.nlp)
     total = time.perf_counter() - start
-    solve = float(result.stats.get("t_wall_total", result.wall_time_s))
-    return {"build_s": total - solve, "nlp_s": built, "solve_s": solve, "total_s": total,
-            "iterations": result.iterations, "converged": result.converged,
-            "status": result.message, "objective": result.objective,
-            "gains": problem.gains(result.x).ravel().tolist(), "unknowns": problem.nlp.n,
-            "constraints": problem.nlp.m}
+    again = backend.solve(problem.nlp)
+    if again.iterations != result.iterations:
+        raise RuntimeError(f"the repeated solve took {again.iterations} iterations, the first "
+                           f"{result.iterations}: the build time cannot be split off")
+    return {"build_s": total - again.wall_time_s, "nlp_s": nlp_s,
+            "solve_s": again.wall_time_s, "total_s": total, "iterations": result.iterations,
+            "converged": result.converged, "status": result.message,
+            "objective": result.objective, "gains": problem.gains(result.x).ravel().tolist(),
+            "unknowns": problem.nlp.n, "constraints": problem.nlp.m,
+            "options": dict(options or {})}
 
 
 OPTY_SCRIPT = r'''
@@ -395,7 +406,7 @@ xs, rs, ps = prob.parse_free(solution)
 import cyipopt, opty
 json.dump({"derive_s": derive_s, "build_s": derive_s + build_s, "solve_s": solve_s,
            "total_s": derive_s + build_s + solve_s, "iterations": len(prob.obj_value) - 1,
-           "converged": int(info["status"]) in (0, 1), "status": str(info["status_msg"]),
+           "converged": int(info["status"]) in (0, 1), "status": info["status_msg"].decode(),
            "objective": float(info["obj_val"]),
            "gains": (h.gain_scale_factors.flatten()*ps).tolist(),
            "true_gains": h.numerical_gains.flatten().tolist(),
@@ -480,6 +491,14 @@ def _parser() -> argparse.ArgumentParser:
                         help="simulate the data with pinid's model and solve pinid's side only")
     parser.add_argument("--hessian", choices=("exact", "limited-memory"), default="exact",
                         help="pinid's IPOPT Hessian")
+    parser.add_argument("--expand", action="store_true",
+                        help="pinid: evaluate f and g on the expanded SX graph")
+    parser.add_argument("--workdir", type=Path,
+                        help="folder for the data (npz), opty's IPOPT log and result "
+                             "(default: pinid-peers-<nodes> in the system's temporary folder)")
+    parser.add_argument("--cold", action="store_true",
+                        help="compile pinid's node derivatives afresh (an empty compile cache "
+                             "in the work folder) instead of reusing the on-disk cache")
     parser.add_argument("--json", type=Path, help="also write the results here")
     return parser
 
@@ -493,21 +512,33 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--duration: {args.duration} s is not positive")
     opty = data_check = None
     body = Park2004Body()
-    with tempfile.TemporaryDirectory(prefix="pinid-peers-") as folder:
-        if args.pinid_only:
-            data = simulate_data(args.nodes, args.duration, args.seed, body)
-        else:
-            examples = args.opty_examples
-            if examples is None or not (examples / "model_park2004.py").is_file():
-                parser.error("--opty-examples: give the folder holding opty 1.5's "
-                             "model_park2004.py and JasonYeadonMeas.txt")
-            opty, data_path = run_opty(args.opty_python, examples.resolve(), args.nodes,
-                                       args.duration, args.seed, Path(folder))
-            body = Park2004Body.from_values(opty["body"])
-            data = Park2004Data.load(data_path)
-            mine = simulate_data(args.nodes, args.duration, args.seed, body)
-            data_check = float(np.abs(mine.x - data.x).max())
-        pinid = identify(data, body, hessian_approximation=args.hessian)
+    folder = args.workdir or Path(tempfile.gettempdir()) / f"pinid-peers-{args.nodes}"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        parser.error(f"--workdir: {folder} cannot be created ({error.strerror})")
+    if args.cold:
+        cache = Path(tempfile.mkdtemp(prefix="compile-cache-", dir=folder))
+        os.environ["BACKENDS_CACHE_DIR"] = str(cache)
+    if args.pinid_only:
+        data = simulate_data(args.nodes, args.duration, args.seed, body)
+        data.save(folder / "park2004_data.npz")
+    else:
+        examples = args.opty_examples
+        if examples is None or not (examples / "model_park2004.py").is_file():
+            parser.error("--opty-examples: give the folder holding opty 1.5's "
+                         "model_park2004.py and JasonYeadonMeas.txt")
+        opty, data_path = run_opty(args.opty_python, examples.resolve(), args.nodes,
+                                   args.duration, args.seed, folder)
+        body = Park2004Body.from_values(opty["body"])
+        data = Park2004Data.load(data_path)
+        mine = simulate_data(args.nodes, args.duration, args.seed, body)
+        data_check = float(np.abs(mine.x - data.x).max())
+    options = {**IPOPT_OPTIONS, "hessian_approximation": args.hessian}
+    if args.expand:
+        options["expand"] = True
+    pinid = identify(data, body, options)
+    print(f"data, opty's IPOPT log and result in {folder}")
     print_table(args.nodes, args.duration, args.seed, pinid, opty, data_check)
     if args.json:
         args.json.write_text(json.dumps({"pinid": pinid, "opty": opty,
