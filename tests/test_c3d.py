@@ -207,7 +207,9 @@ def _edit(path: Path, out: Path, edit) -> Path:
 
 
 def test_plates_round_trip(walking, tmp_path):
-    from pinid.io.c3d import read_c3d
+    from pinid.conventions import GRAVITY_MPS2
+    from pinid.events import CONTACT_THRESHOLD_BW, gait_events
+    from pinid.io.c3d import PLATE_FLOOR_N, _plate_floor_n, read_c3d
     from pinid.io.moore_export import _contact_forces
 
     path = write_c3d_trial(walking, tmp_path / "plates.c3d")
@@ -219,11 +221,22 @@ def test_plates_round_trip(walking, tmp_path):
     imported = read_c3d_trial(path, load_marker_map(MAPS / "pinid_export.toml"),
                               rate_hz=walking.sample_rate_hz, events_from="plates")
     assert imported.plates_hit == 2
+    # the plates' events lie where the written force crosses PLATE_FLOOR_N (10 N) above the
+    # swing's baseline (the contact model's tail of a few N), outside the trial's own 0.05-BW
+    # events
+    threshold = CONTACT_THRESHOLD_BW * walking.participant.mass_kg * GRAVITY_MPS2
+    floors = [_plate_floor_n(plate["force_n"][:, 2], content.analog_rate_hz, threshold)
+              for plate in content.plates]
+    assert all(PLATE_FLOOR_N + 1.0 < f < PLATE_FLOOR_N + 5.0 for f in floors)
+    at_floor = {side: gait_events(walking.time_s, forces.T, 1.0, floor)[side]
+                for side, floor in zip("rl", floors, strict=True)}
     for side in "rl":
-        for kind in ("heel_strike_s", "toe_off_s"):
-            ours, theirs = (getattr(e[side], kind) for e in (imported.trial.events,
-                                                              walking.events))
-            assert len(ours) == len(theirs) and np.abs(ours - theirs).max() < 0.005
+        for kind, sign in (("heel_strike_s", -1), ("toe_off_s", 1)):
+            ours, floor, trial = (getattr(e[side], kind) for e in (
+                imported.trial.events, at_floor, walking.events))
+            assert len(ours) == len(floor) == len(trial)
+            assert np.abs(ours - floor).max() < 0.001
+            assert np.all(0.0 < sign * (ours - trial)) and np.all(sign * (ours - trial) < 0.02)
 
     def shrink(c3d):  # plate 1 becomes a 10-cm square far from the walk
         corners = c3d["parameters"]["FORCE_PLATFORM"]["CORNERS"]["value"]
@@ -351,3 +364,23 @@ def test_cgm_excerpt_against_its_own_model_angles():
             assert np.sqrt(np.mean((ours - theirs - offset) ** 2)) < 2.5
             assert np.corrcoef(ours, theirs)[0, 1] > 0.99
             assert abs(offset) < 10.0
+
+
+def test_cgm_excerpt_plate_events_against_its_event_group():
+    """walk.c3d's plates (Nexus events in its EVENT group): the plates' events, found at 0.05
+    body weights and timed at the plates' 10-N floor, and the marker events shifted to them, lie
+    within 10 ms of the group's (at the 0.05-BW crossing itself a toe-off lies 18 ms early)."""
+    path = REPO / "tests" / "data" / "walk_cgm_excerpt.c3d"
+    marker_map = load_marker_map(MAPS / "plug_in_gait_markers.toml")
+    auto = read_c3d_trial(path, marker_map)
+    assert auto.plates_hit == 3 and auto.plate_agreement is not None
+    count, largest = auto.plate_agreement
+    assert count == 5 and largest < 0.010
+    plates = read_c3d_trial(path, marker_map, events_from="plates")
+    assert plates.event_source.startswith("the plates (5 events")
+    for side in "rl":
+        for kind in ("heel_strike_s", "toe_off_s"):
+            ours = getattr(plates.trial.events[side], kind)
+            theirs = getattr(auto.trial.events[side], kind)
+            assert len(ours) == len(theirs) == 2
+            assert np.abs(ours - theirs).max() < 0.010, (side, kind, ours - theirs)

@@ -36,12 +36,14 @@ per leg, the file's labels of each landmark; a list of labels means their midpoi
 - belt speed: 0 (overground);
 - events: the file's ``EVENT`` group (Foot Strike/Foot Off with a Left/Right context, or
   LHS/RHS/LTO/RTO labels) where it has one; else each force plate's vertical force crossing
-  0.05 body weights (:mod:`pinid.events`), the contact given to the foot nearest the centre of
-  pressure; the steps off the plates from the markers (heel strike at the heel's most forward
-  point relative to the hips, toe-off at the toe's most backward point), shifted by the median
-  time from these marker events to the plates' own for the steps on the plates. A file with
-  neither an EVENT group nor a plate contact in the window is refused unless the events are
-  asked from the markers alone (``events_from="markers"``, unshifted);
+  0.05 body weights (:mod:`pinid.events`), each event then moved out to where the force stands
+  at the plate's floor (:data:`PLATE_FLOOR_N` above its baseline), the contact given to the foot
+  nearest the centre of pressure; the steps off the plates from the markers (heel strike at
+  the heel's most forward point relative to the hips, toe-off at the toe's most backward
+  point), shifted by the median time from these marker events to the plates' own for the
+  steps on the plates. A file with neither an EVENT group nor a plate contact in the window
+  is refused unless the events are asked from the markers alone (``events_from="markers"``,
+  unshifted);
 - mass and height: the file's ``PROCESSING`` Bodymass and Height where present, else given.
 """
 
@@ -76,6 +78,14 @@ UNIT_M: dict[str, float] = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}
 EVENT_SOURCES: tuple[str, ...] = ("auto", "plates", "markers")
 """``events_from`` choices: the EVENT group if any, else the plates (with the markers for the
 steps off them); the plates (and markers) whatever the group; the heel and toe markers alone."""
+PLATE_FLOOR_N = 10.0
+"""A plate's contacts are found where the vertical force crosses 0.05 body weights (as
+``import moore`` finds them), then timed where the force stands at this many newtons above the
+plate's baseline (or 5 standard deviations of its unloaded noise, if more): a toe unloads
+slowly, so the 0.05-BW crossing comes tens of ms before the foot leaves the plate, which is
+where labs' own event marking puts the toe-off."""
+PLATE_REFINE_S = 0.1
+"""The longest a plate event is moved out of its contact by the floor (s)."""
 KINEMATIC_MATCH_S = 0.15
 """A plate event replaces the marker-based event of the same kind within this time (s)."""
 
@@ -426,6 +436,7 @@ def _plate_contacts(content: C3DContent, weight_n: float, feet: dict[str, np.nda
         grf[1] = vertical
         events = gait_events(t, grf, weight_n, CONTACT_THRESHOLD_BW, MINIMUM_PHASE_S)["r"]
         loaded = vertical > CONTACT_THRESHOLD_BW * weight_n
+        floor = _plate_floor_n(vertical, content.analog_rate_hz, CONTACT_THRESHOLD_BW * weight_n)
         if not loaded.any():
             continue
         hit += 1
@@ -452,9 +463,47 @@ def _plate_contacts(content: C3DContent, weight_n: float, feet: dict[str, np.nda
                                            & (events.heel_strike_s <= t[end - 1])]
             offs = events.toe_off_s[(events.toe_off_s >= t[first])
                                     & (events.toe_off_s <= t[min(end, len(t) - 1)] + 0.01)]
-            found[side]["hs"] += list(strikes)
-            found[side]["to"] += list(offs)
+            found[side]["hs"] += [_at_floor(t, vertical, v, floor, -1) for v in strikes]
+            found[side]["to"] += [_at_floor(t, vertical, v, floor, +1) for v in offs]
     return {s: GaitEvents(np.sort(v["hs"]), np.sort(v["to"])) for s, v in found.items()}, hit
+
+
+def _plate_floor_n(vertical: np.ndarray, rate_hz: float, threshold_n: float) -> float:
+    """The force (N) at which a plate's contact starts and ends: its unloaded baseline plus
+    the larger of :data:`PLATE_FLOOR_N` and 5 standard deviations of its unloaded noise (robust,
+    from the samples at least 50 ms from any load), never above ``threshold_n``."""
+    loaded = vertical > threshold_n
+    margin = max(1, int(round(0.05 * rate_hz)))
+    near = np.convolve(loaded, np.ones(2 * margin + 1), "same") > 0
+    quiet = vertical[~near]
+    if quiet.size < 10:
+        return min(PLATE_FLOOR_N, threshold_n)
+    baseline = float(np.median(quiet))
+    noise = 1.4826 * float(np.median(np.abs(quiet - baseline)))
+    return min(baseline + max(PLATE_FLOOR_N, 5.0 * noise), threshold_n)
+
+
+def _at_floor(time_s: np.ndarray, vertical: np.ndarray, event_s: float, floor_n: float,
+              direction: int) -> float:
+    """``event_s`` (a crossing of the detection threshold) moved out of the contact to where the
+    force last (heel strike, ``direction`` −1) or first (toe-off, +1) stands at ``floor_n``,
+    interpolated linearly; unchanged when the force does not come down to it within
+    :data:`PLATE_REFINE_S` (another foot on the plate)."""
+    k = int(np.searchsorted(time_s, event_s))  # first sample after the crossing
+    k = k if direction < 0 else k - 1          # the contact's first / last loaded sample
+    if not 0 <= k < len(time_s):
+        return event_s
+    j = k
+    while 0 <= j + direction < len(time_s) and vertical[j + direction] > floor_n:
+        j += direction
+        if abs(time_s[j] - event_s) > PLATE_REFINE_S:
+            return event_s
+    out = j + direction
+    if not 0 <= out < len(time_s):
+        return event_s
+    inside, outside = vertical[j], vertical[out]
+    fraction = (inside - floor_n) / (inside - outside) if inside != outside else 0.0
+    return float(time_s[j] + fraction * (time_s[out] - time_s[j]))
 
 
 def _plate_offsets(kinematic: dict[str, GaitEvents], plate: dict[str, GaitEvents]
@@ -720,7 +769,8 @@ def read_c3d_trial(path: str | os.PathLike, marker_map: MarkerMap,
         elif not replaced:
             _no_events(content, hit, window)
         else:
-            source = (f"the plates ({replaced} events, 0.05 body weights) and the markers "
+            source = (f"the plates ({replaced} events, found at {CONTACT_THRESHOLD_BW:g} body "
+                      f"weights, timed at {PLATE_FLOOR_N:g} N) and the markers "
                       f"(shifted to the plates by {1000 * offsets['heel_strike_s']:+.0f} ms "
                       f"at heel strike, {1000 * offsets['toe_off_s']:+.0f} ms at toe-off)")
     events = _window_events(events, float(grid[0]), float(grid[-1]))
