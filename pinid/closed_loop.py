@@ -313,6 +313,28 @@ def _swing_duration_s(schedule: PhaseSchedule, side: str, h: float) -> np.ndarra
     return duration
 
 
+def _add_free_gains(variables: Variables, gain_bounds: dict[str, tuple[float, float]] | None,
+                    gain_guess: Gains | None) -> None:
+    """The gains as unknowns, within ``gain_bounds`` (the others at :data:`GAIN_BOUNDS`), from
+    ``gain_guess`` (default :class:`Gains`)."""
+    bounds = {**GAIN_BOUNDS, **(gain_bounds or {})}
+    start = (gain_guess or Gains()).to_array()
+    variables.add("gains", NU, 1, np.array([bounds[n][0] for n in GAIN_NAMES])[:, None],
+                  np.array([bounds[n][1] for n in GAIN_NAMES])[:, None], start[:, None],
+                  GAIN_SCALES[:, None])
+
+
+def _open_loop_torques(blocks: dict, basis: np.ndarray | None, active: np.ndarray):
+    """The open-loop torques (6 × N, N m): the ``tau_open`` block, or with knots (``basis``)
+    their interpolation, zero where the PD drives the joint; kept in ``blocks``."""
+    if basis is None:
+        return blocks["tau_open"]
+    interpolate = ca.DM(csc_matrix(basis))
+    tau_open = ca.mtimes(blocks["tau_knots"], interpolate) * ca.DM(active.astype(float))
+    blocks["tau_open"] = tau_open
+    return tau_open
+
+
 def build_closed_loop_problem(
     model: GaitModel,
     time_s: np.ndarray,
@@ -367,19 +389,10 @@ def build_closed_loop_problem(
                                    torque_knot_interval, torque_knots_at_phase_changes)
     free = gains is None
     if free:
-        bounds = {**GAIN_BOUNDS, **(gain_bounds or {})}
-        start = (gain_guess or Gains()).to_array()
-        variables.add("gains", NU, 1, np.array([bounds[n][0] for n in GAIN_NAMES])[:, None],
-                      np.array([bounds[n][1] for n in GAIN_NAMES])[:, None], start[:, None],
-                      GAIN_SCALES[:, None])
+        _add_free_gains(variables, gain_bounds, gain_guess)
     x, blocks, lbx, ubx, x0 = variables.build()
     q, v = blocks["q"], blocks["v"]
-    if basis is None:
-        tau_open = blocks["tau_open"]
-    else:
-        interpolate = ca.DM(csc_matrix(basis))
-        tau_open = ca.mtimes(blocks["tau_knots"], interpolate) * ca.DM(active.astype(float))
-        blocks["tau_open"] = tau_open
+    tau_open = _open_loop_torques(blocks, basis, active)
     # Fixed gains are a parameter, not constants: the NLPs of starts that differ only in
     # their gains then have one structure and share one built solver (backends.cache).
     gain_parameter = None if free else ca.MX.sym("gains", NU)

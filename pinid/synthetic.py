@@ -17,6 +17,7 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -411,26 +412,40 @@ def make_synthetic_trial(
         model, time_s, belt, schedule, swing_fit.path, ca.DM(nominal["q"]),
         (nominal["q"], nominal["v"], nominal["tau"]), settings, closed_loop_backend(backend),
         say)
-    q, v, tau = values["q"], values["v"], values["tau_total"]
+    q = values["q"]
 
     say("[3/3] measurement noise and gait events")
     rng = np.random.default_rng(seed + 1_000_003)
     measured = q.T.copy()
     measured[:, 2:] += angle_noise_rad(rng, measured[:, 2:].shape, noise,
                                        settings.noise_correlation_s, time_s[1] - time_s[0])
-    truth = {
+    truth = _truth(settings, model, factors, belt, swing_fit, values, grf, time_s, result,
+                   iterations)
+    trial = Trial(participant, time_s, belt, measured, events, truth=truth,
+                  name=f"{participant.name}_synthetic_{speed:.1f}")
+    return SyntheticTrial(trial, periodic, swing_fit, result.status.value, iterations,
+                          time.perf_counter() - start, settings)
+
+
+def _truth(settings: SyntheticSettings, model: GaitModel, factors, belt: np.ndarray,
+           swing_fit: SwingPathFit, values: dict, grf: np.ndarray, time_s: np.ndarray, result,
+           iterations: int) -> dict[str, Any]:
+    """A synthetic trial's ``truth``: how it was made (settings, the walker's body and
+    contact, the swing path, the solve) and its clean motion (q, v, τ, forces; rows are
+    nodes)."""
+    return {
         "kind": "synthetic perturbed trial (closed loop with known gains)",
-        "gains": gains.to_dict(),
-        "noise_deg": noise,
+        "gains": settings.gains.to_dict(),
+        "noise_deg": settings.noise_deg,
         "noise_correlation_s": settings.noise_correlation_s,
-        "seed": seed,
-        "belt_speed_mean_mps": speed,
+        "seed": settings.seed,
+        "belt_speed_mean_mps": settings.belt_speed_mps,
         "belt_speed_std_mps": float(np.std(belt)),
         "swing_path": swing_fit.path.to_dict(),
-        "torque_rate_weight": torque_rate_weight,
-        "torque_knot_interval": torque_knot_interval,
-        "torque_knots_at_phase_changes": torque_knots_at_phase_changes,
-        "q": q.T, "v": v.T, "tau": tau.T,
+        "torque_rate_weight": settings.torque_rate_weight,
+        "torque_knot_interval": settings.torque_knot_interval,
+        "torque_knots_at_phase_changes": settings.torque_knots_at_phase_changes,
+        "q": values["q"].T, "v": values["v"].T, "tau": values["tau_total"].T,
         "grf": {"time_s": time_s, "forces": grf.T},
         "contact": model.contact.to_dict() if model.contact else None,
         "body": {"spread": settings.body_spread, "factors": factors,
@@ -438,7 +453,3 @@ def make_synthetic_trial(
         "solver": {"status": result.status.value, "iterations": iterations,
                    "wall_time_s": result.wall_time_s},
     }
-    trial = Trial(participant, time_s, belt, measured, events, truth=truth,
-                  name=f"{participant.name}_synthetic_{speed:.1f}")
-    return SyntheticTrial(trial, periodic, swing_fit, result.status.value, iterations,
-                          time.perf_counter() - start, settings)
