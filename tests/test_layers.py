@@ -2,6 +2,7 @@
 
 Every module under ``pinid/`` is parsed with :mod:`ast`; every ``import`` and ``from … import``
 counts, at module level, inside functions or under ``TYPE_CHECKING``, relative or absolute.
+``backends/`` is checked for cycles the same way.
 """
 
 from __future__ import annotations
@@ -91,11 +92,16 @@ def imports_in_source(module: str, source: str, is_package: bool, known: Iterabl
     return names
 
 
+def package_graph(package: str) -> dict[str, set[str]]:
+    """Importer → the modules of ``package`` it imports."""
+    modules = module_files(package)
+    return {m: {n for n in imported_names(m, p, modules) if n.split(".")[0] == package}
+            for m, p in modules.items() if p is not None}
+
+
 def pinid_graph() -> dict[str, set[str]]:
     """Importer → the pinid modules it imports."""
-    modules = module_files("pinid")
-    return {m: {n for n in imported_names(m, p, modules) if n.split(".")[0] == "pinid"}
-            for m, p in modules.items() if p is not None}
+    return package_graph("pinid")
 
 
 def table_entry(module: str) -> str | None:
@@ -183,6 +189,13 @@ def test_no_import_cycle(graph):
     assert not cycles, f"import cycles among pinid modules: {cycles}"
 
 
+def test_no_import_cycle_in_backends():
+    """``backends`` has no layer table, but no cycle either (``TYPE_CHECKING`` imports count:
+    a hint-only import is still a dependency a reader has to follow)."""
+    cycles = strongly_connected(package_graph("backends"))
+    assert not cycles, f"import cycles among backends modules: {cycles}"
+
+
 def test_imports_run_down_the_layers(graph):
     new = sorted(violations(graph) - KNOWN_VIOLATIONS)
     assert not new, "imports of a higher layer (importer → imported): " + ", ".join(
@@ -216,10 +229,12 @@ def test_the_checks_catch_what_they_should():
     source = ("from . import scene\nfrom .sources import Motion\nfrom ..model import GaitModel\n"
               "import pinid.trial, numpy\n"
               "def f():\n    from pinid import _bridge, Participant\n"
-              "    if True:\n        from ..identification import identify\n")
+              "    if True:\n        from ..identification import identify\n"
+              "from typing import TYPE_CHECKING\n"
+              "if TYPE_CHECKING:\n    from ..study import Study\n")
     known = {"pinid.replay.scene", "pinid.replay.sources", "pinid._bridge", "pinid.model"}
     assert imports_in_source("pinid.replay.html", source, False, known) == {
         "pinid.replay.scene", "pinid.replay.sources", "pinid.model", "pinid.trial", "numpy",
-        "pinid._bridge", "pinid", "pinid.identification"}
+        "pinid._bridge", "pinid", "pinid.identification", "typing", "pinid.study"}
     assert imports_in_source("pinid.replay", "from . import scene\n", True, known) == {
         "pinid.replay.scene"}

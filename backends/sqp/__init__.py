@@ -58,6 +58,7 @@ QP at iterate x with multipliers lam (CasADi sign convention, L = f + lam_g'g + 
 
 Modules: :mod:`.options` (grouped options), :mod:`.model` (CasADi functions),
 :mod:`.sparsity` (fixed patterns), :mod:`.subproblem` (the QP of an iterate),
+:mod:`.qpresult` (a QP's answer, from :mod:`.qp` or :mod:`.kkt`),
 :mod:`.loop` (the main loop), :mod:`.barrier` (the interior phase), :mod:`.backend`
 (:class:`SqpOsqpBackend`).
 """

@@ -10,7 +10,7 @@ import numpy as np
 import qdldl
 import scipy.sparse as sp
 
-from .qp import QPResult
+from .qpresult import QPResult
 from .sparsity import csc_entries, union_pattern
 
 __all__ = ["DirectKKT"]

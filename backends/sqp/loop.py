@@ -20,7 +20,8 @@ from .globalisation import (
 )
 from .model import Model
 from .options import SqpOptions
-from .qp import OsqpQP, QPResult
+from .qp import OsqpQP
+from .qpresult import QPResult
 from .restoration import CompositeStep, QPOutcome
 from .subproblem import QPLog, Subproblem, SubproblemBuilder
 from .termination import Termination, kkt_errors, project_multipliers, violation

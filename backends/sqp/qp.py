@@ -3,37 +3,21 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 import osqp
 import scipy.sparse as sp
 
-if TYPE_CHECKING:  # (the model builds its direct KKT solver, which returns QPResults)
+from .qpresult import QPResult
+
+if TYPE_CHECKING:  # (for type hints; the model does not import this module)
     from .model import Model
 
 __all__ = ["QPResult", "OsqpQP", "OSQP_INF"]
 
 OSQP_INF = 1e30
 _SOLVED = "solved"
-
-
-@dataclass
-class QPResult:
-    """A QP's step and multipliers (CasADi sign convention)."""
-
-    ok: bool
-    status: str
-    d: np.ndarray
-    y_g: np.ndarray
-    y_x: np.ndarray  # full-length bound multipliers (zeros on unbounded variables)
-    iters: int
-    time: float  # seconds
-    slack: np.ndarray | None = None  # elastic slacks: J d + s within the bounds
-    polish: int = 0  # OSQP status_polish: 1 polished, -1 polishing failed, 0 not tried
-    act_x: np.ndarray | None = None  # direct KKT solve: active set found (-1/0/+1)
-    act_g: np.ndarray | None = None
 
 
 class OsqpQP:

@@ -19,7 +19,8 @@ import numpy as np
 
 from ..result import Status
 from .options import SqpOptions
-from .qp import OsqpQP, QPResult
+from .qp import OsqpQP
+from .qpresult import QPResult
 from .subproblem import QPLog, Subproblem
 
 __all__ = ["QPOutcome", "CompositeStep"]

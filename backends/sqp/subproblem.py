@@ -13,7 +13,7 @@ import scipy.sparse as sp
 from .convexify import eigen_convexify, finsler_convexify, fixed_hessian_values
 from .model import Model
 from .options import SqpOptions
-from .qp import QPResult
+from .qpresult import QPResult
 from .termination import violation
 
 __all__ = ["Subproblem", "SubproblemBuilder", "QPLog"]
