@@ -49,12 +49,18 @@ the joint accelerations while the platform accelerates; the root's own row (the 
 platform supplies) is dropped. The platform's position and speed do not enter (a translating
 frame adds only the inertial force of its acceleration), so both are zero.
 
-Both solvers run with their defaults: opty gives IPOPT no Hessian, so cyipopt selects the
-limited-memory (L-BFGS) approximation; pinid's IPOPT backend uses the exact Hessian of the
-Lagrangian (node by node, :mod:`backends.separable`). IPOPT's tolerance is its default, 1e-8,
-in both. "build" is everything before IPOPT's first iteration (opty: deriving the equations
+opty runs as the example has it: it gives IPOPT no Hessian, so cyipopt selects the
+limited-memory (L-BFGS) approximation. pinid's IPOPT backend uses the exact Hessian of the
+Lagrangian (node by node, :mod:`backends.separable`; ``--hessian limited-memory`` for opty's
+choice) and the options pinid solves its closed loops with
+(:data:`pinid.closed_loop.IPOPT_OPTIONS`). IPOPT's tolerance is its default, 1e-8, in both.
+
+"solve" is IPOPT alone: the fastest of ``--repeat`` solves from the same start after the first
+(the same iterations each time; CPU time beside it, as the machine may be shared); "total" is
+the build and the first solve; "build" is the rest of the total (opty: deriving the equations
 with SymPy and compiling its Cython constraint functions; pinid: the URDF's CasADi functions,
-the NLP and the solver, with compiled node derivatives cached on disk); "solve" is IPOPT.
+the NLP and the solver, with compiled node derivatives cached on disk, which ``--cold``
+empties).
 """
 
 from __future__ import annotations
@@ -309,24 +315,29 @@ def build_problem(data: Park2004Data, body: Park2004Body = Park2004Body()) -> Pa
 
 
 def identify(data: Park2004Data, body: Park2004Body = Park2004Body(),
-             options: dict | None = None) -> dict:
+             options: dict | None = None, repeat: int = 1) -> dict:
     """Solve the identification with pinid's IPOPT backend (``options``: its options).
 
-    The backend builds its solver inside its first ``solve``; a second solve from the same
-    start with the built solver (the same iterations) times IPOPT alone, and the build is the
-    difference."""
+    The backend builds its solver inside its first ``solve``; ``repeat`` more solves from the
+    same start with the built solver (the same iterations) time IPOPT alone (the fastest is
+    kept, so a busy machine's pauses count less), and the build is the difference."""
     start = time.perf_counter()
     problem = build_problem(data, body)
     nlp_s = time.perf_counter() - start
     backend = get_backend("ipopt", **(options or {}))
     result = backend.solve(problem.nlp)
     total = time.perf_counter() - start
-    again = backend.solve(problem.nlp)
-    if again.iterations != result.iterations:
-        raise RuntimeError(f"the repeated solve took {again.iterations} iterations, the first "
-                           f"{result.iterations}: the build time cannot be split off")
-    return {"build_s": total - again.wall_time_s, "nlp_s": nlp_s,
-            "solve_s": again.wall_time_s, "total_s": total, "iterations": result.iterations,
+    walls, cpus = [], []
+    for _ in range(max(1, repeat)):
+        cpu = time.process_time()
+        again = backend.solve(problem.nlp)
+        cpus.append(time.process_time() - cpu)
+        walls.append(again.wall_time_s)
+        if again.iterations != result.iterations:
+            raise RuntimeError(f"a repeated solve took {again.iterations} iterations, the "
+                               f"first {result.iterations}: the build cannot be split off")
+    return {"build_s": total - min(walls), "nlp_s": nlp_s, "solve_s": min(walls),
+            "solve_cpu_s": min(cpus), "total_s": total, "iterations": result.iterations,
             "converged": result.converged, "status": result.message,
             "objective": result.objective, "gains": problem.gains(result.x).ravel().tolist(),
             "unknowns": problem.nlp.n, "constraints": problem.nlp.m,
@@ -358,7 +369,7 @@ from scipy.integrate import odeint
 from model_park2004 import PlanarStandingHumanOnMovingPlatform
 
 num_nodes, duration, seed = int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
-data_path, result_path = sys.argv[4], sys.argv[5]
+data_path, result_path, repeat = sys.argv[4], sys.argv[5], int(sys.argv[6])
 np.random.seed(seed)
 start = time.perf_counter()
 h = PlanarStandingHumanOnMovingPlatform(unscaled_gain=0.5)
@@ -401,11 +412,22 @@ np.savez(data_path, time_s=time_s, accel_mps2=accel, accel_meas_mps2=accel_meas,
          x_meas=x_meas, process_noise=process_noise, initial_guess=initial_guess)
 start = time.perf_counter()
 solution, info = prob.solve(initial_guess)
-solve_s = time.perf_counter() - start
+first_s = time.perf_counter() - start
+iterations = len(prob.obj_value) - 1
+walls, cpus = [], []
+for _ in range(repeat):
+    recorded = len(prob.obj_value)
+    start, cpu = time.perf_counter(), time.process_time()
+    prob.solve(initial_guess)
+    walls.append(time.perf_counter() - start)
+    cpus.append(time.process_time() - cpu)
+    assert len(prob.obj_value) - recorded - 1 == iterations, "a repeated solve differs"
+solve_s = min(walls) if walls else first_s
 xs, rs, ps = prob.parse_free(solution)
 import cyipopt, opty
 json.dump({"derive_s": derive_s, "build_s": derive_s + build_s, "solve_s": solve_s,
-           "total_s": derive_s + build_s + solve_s, "iterations": len(prob.obj_value) - 1,
+           "solve_cpu_s": min(cpus) if cpus else float("nan"),
+           "total_s": derive_s + build_s + first_s, "iterations": iterations,
            "converged": int(info["status"]) in (0, 1), "status": info["status_msg"].decode(),
            "objective": float(info["obj_val"]),
            "gains": (h.gain_scale_factors.flatten()*ps).tolist(),
@@ -418,14 +440,14 @@ json.dump({"derive_s": derive_s, "build_s": derive_s + build_s, "solve_s": solve
 
 
 def run_opty(python: str, examples: Path, nodes: int, duration_s: float, seed: int,
-             workdir: Path) -> tuple[dict, Path]:
+             workdir: Path, repeat: int = 1) -> tuple[dict, Path]:
     """Run :data:`OPTY_SCRIPT` under ``python`` in ``examples``; (its result, its data file)."""
     data_path, result_path = workdir / "park2004_data.npz", workdir / "opty_result.json"
     log_path = workdir / "opty_ipopt.log"
     start = time.perf_counter()
     with open(log_path, "w") as log:
         done = subprocess.run([python, "-c", OPTY_SCRIPT, str(nodes), repr(duration_s),
-                               str(seed), str(data_path), str(result_path)],
+                               str(seed), str(data_path), str(result_path), str(repeat)],
                               cwd=examples, stdout=log, stderr=subprocess.STDOUT)
     wall = time.perf_counter() - start
     if done.returncode != 0:
@@ -450,13 +472,15 @@ def print_table(nodes: int, duration_s: float, seed: int, pinid: dict, opty: dic
     print(f"{'':22s}" + "".join(f"{name:>16s}" for name, _ in columns))
     for label, key, form in (("build (s)", "build_s", "{:.2f}"),
                              ("solve: IPOPT (s)", "solve_s", "{:.2f}"),
+                             ("solve: CPU (s)", "solve_cpu_s", "{:.2f}"),
                              ("total (s)", "total_s", "{:.2f}"),
                              ("IPOPT iterations", "iterations", "{:d}"),
                              ("objective", "objective", "{:.6g}")):
         print(f"{label:22s}" + "".join(f"{form.format(r[key]):>16s}" for _, r in columns))
     print(f"{'converged':22s}" + "".join(f"{str(r['converged']):>16s}" for _, r in columns))
     if opty:
-        print(f"opty / pinid: solve {opty['solve_s'] / pinid['solve_s']:.2f}x, "
+        print(f"opty / pinid: solve {opty['solve_s'] / pinid['solve_s']:.2f}x (CPU "
+              f"{opty['solve_cpu_s'] / pinid['solve_cpu_s']:.2f}x), "
               f"total {opty['total_s'] / pinid['total_s']:.2f}x")
     header = f"\n{'gain':6s}{'truth':>9s}" + "".join(f"{name:>16s}{'error %':>9s}"
                                                        for name, _ in columns)
@@ -483,6 +507,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--duration", type=float, default=EXAMPLE_DURATION_S,
                         help="trial duration (s)")
     parser.add_argument("--seed", type=int, default=0, help="legacy NumPy seed of the draws")
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="IPOPT solves timed after the first, from the same start; the "
+                             "fastest is reported (each side's first solve is in its total)")
     parser.add_argument("--opty-python", default=sys.executable,
                         help="interpreter with opty, cyipopt, pydy and yeadon")
     parser.add_argument("--opty-examples", type=Path,
@@ -508,6 +535,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.nodes < 3:
         parser.error(f"--nodes: {args.nodes} is fewer than 3")
+    if args.repeat < 1:
+        parser.error(f"--repeat: {args.repeat} is fewer than 1")
     if not args.duration > 0:
         parser.error(f"--duration: {args.duration} s is not positive")
     opty = data_check = None
@@ -529,7 +558,7 @@ def main(argv: list[str] | None = None) -> int:
             parser.error("--opty-examples: give the folder holding opty 1.5's "
                          "model_park2004.py and JasonYeadonMeas.txt")
         opty, data_path = run_opty(args.opty_python, examples.resolve(), args.nodes,
-                                   args.duration, args.seed, folder)
+                                   args.duration, args.seed, folder, args.repeat)
         body = Park2004Body.from_values(opty["body"])
         data = Park2004Data.load(data_path)
         mine = simulate_data(args.nodes, args.duration, args.seed, body)
@@ -537,7 +566,7 @@ def main(argv: list[str] | None = None) -> int:
     options = {**IPOPT_OPTIONS, "hessian_approximation": args.hessian}
     if args.expand:
         options["expand"] = True
-    pinid = identify(data, body, options)
+    pinid = identify(data, body, options, args.repeat)
     print(f"data, opty's IPOPT log and result in {folder}")
     print_table(args.nodes, args.duration, args.seed, pinid, opty, data_check)
     if args.json:
