@@ -435,7 +435,13 @@ def trial_from_dict(data: Any, source: str = "trial") -> Trial:
         raise TrialFormatError(f"columns.{given[0]}", "is given for an unmeasured coordinate",
                                "no column, or drop it from unmeasured")
     arrays = {name: _numbers(f"columns.{name}", columns[name]) for name in present}
+    empty = [name for name, values in arrays.items() if len(values) == 0]
+    if len(empty) == len(arrays):
+        raise TrialFormatError("columns", f"are all empty ({', '.join(empty)})",
+                               "at least 3 samples in each column")
     n = len(arrays["time_s"])
+    if n < 3:
+        raise TrialFormatError("columns.time_s", f"has {n} samples", "at least 3")
     for name, values in arrays.items():
         if len(values) != n:
             raise TrialFormatError(f"columns.{name}", f"has {len(values)} samples",

@@ -93,6 +93,10 @@ def _column_cases():
             yield f"{column}-whole-{name}", _set(("columns", column), value), column
         if column != "time_s":
             yield f"{column}-short", _set(("columns", column), lambda v: v[:-1]), column
+    every_column_empty = {name: [] for name in REQUIRED_COLUMNS}
+    yield "columns-all-empty", _set(("columns",), every_column_empty), "columns: are all empty"
+    yield "time-too-short", _set(("columns",), lambda c: {n: v[:2] for n, v in c.items()}), \
+        "columns.time_s: has 2 samples"
 
 
 def _range_cases():

@@ -368,8 +368,9 @@ GAIN_OPTIONS = [([f"--{flag}", value], f"gains.{name}" if value != "stiff" else 
                 for name, flag in (("P1", "p1"), ("P2", "p2"), ("Kp_hip", "kp-hip"),
                                    ("Kd_hip", "kd-hip"), ("Kp_knee", "kp-knee"),
                                    ("Kd_knee", "kd-knee"))
-                for value in (("-5", "0", "1e6", "nan", "stiff") if name.startswith("K")
-                              else ("-1e7", "11", "inf", "nan", "stiff"))]
+                for value in (("-5", "0", "0.5", "6000", "1e6", "nan", "stiff")
+                              if name.startswith("K")
+                              else ("-1e7", "-5", "0", "6", "11", "inf", "nan", "stiff"))]
 OPTION_CASES = ([(["urdf", *o, "-o", "p.urdf"], f) for o, f in PARTICIPANT_OPTIONS]
                 + [(["synth", *o, "-o", "t.json"], f) for o, f in PARTICIPANT_OPTIONS]
                 + [(["synth", "--participant", "F1", *o, "-o", "t.json"], f)
@@ -382,6 +383,69 @@ OPTION_CASES = ([(["urdf", *o, "-o", "p.urdf"], f) for o, f in PARTICIPANT_OPTIO
 def test_bad_option(guarded, capsys, argv, field):
     _inputs(guarded)
     _cli(argv, capsys, field, guarded)
+
+
+@pytest.mark.parametrize("flag, value, expected", [
+    ("--p1", "0", "0 < P1 <= 5"), ("--p1", "-5", "0 < P1 <= 5"), ("--p2", "0", "0 < P2 <= 5"),
+    ("--p2", "-5", "0 < P2 <= 5"), ("--p2", "6", "0 < P2 <= 5"),
+    ("--kp-hip", "6000", "1 to 5000 N m/rad"), ("--kd-knee", "0.5", "1 to 1000 N m s/rad"),
+])
+def test_synth_refuses_gains_the_identification_cannot_reach(guarded, capsys, flag, value,
+                                                             expected):
+    """True gains outside the identification's widest bounds, or foot-placement gains that
+    are not positive, are refused before any solve, naming the gain and the bounds."""
+    name = {"--p1": "P1", "--p2": "P2", "--kp-hip": "Kp_hip", "--kd-knee": "Kd_knee"}[flag]
+    line = _cli(["synth", "--participant", "F1", flag, value, "-o", "t.json"], capsys,
+                f"gains.{name}", guarded)
+    assert expected in line and "identification's widest bounds" in line, line
+
+
+def test_library_synthesis_refuses_the_same_gains(guarded):
+    from pinid.synthetic import SyntheticSettings
+
+    for gains in (Gains(P1=0.0), Gains(P2=-5.0), Gains(Kp_knee=0.5)):
+        _library(lambda g=gains: SyntheticSettings(gains=g), "gains.", guarded)
+    assert SyntheticSettings(gains=Gains(P1=5.0, Kd_hip=1.0)).gains.P1 == 5.0  # on the bounds
+
+
+# --- result files: replay ------------------------------------------------------------------
+
+def _result_data(trial_file: str) -> dict:
+    """A minimal valid result (the identified motion = the trial's) for ``pinid replay``."""
+    from pinid.identification.result import RESULT_FORMAT, RESULT_VERSION
+
+    trajectory = {"time_s": VALID_TRIAL["columns"]["time_s"],
+                  "q": np.array(VALID_TRIAL["truth"]["q"]).tolist()}
+    return {"format": RESULT_FORMAT, "version": RESULT_VERSION, "trial_file": trial_file,
+            "participant": VALID_TRIAL["participant"], "best": {"trajectory": trajectory}}
+
+
+@pytest.mark.parametrize("field, value", [
+    ("urdf", "<robot name='walker'><link name='trunk'>"),  # malformed, and never read
+    ("urdf_file", "walker.urdf"), ("model", {"mass_kg": -1}),
+])
+def test_replay_refuses_a_result_with_a_body_it_would_ignore(guarded, capsys, field, value):
+    """The replay builds the body from the result's participant: a URDF or model given in the
+    result (malformed or not) would be ignored, so the file is refused, naming the field."""
+    trial = _inputs(guarded)["trial"]
+    (guarded / "walker.urdf").write_text("<robot name='walker'><link")
+    good, bad = _result_data(trial), {**_result_data(trial), field: value}
+    (guarded / "good.json").write_text(json.dumps(good))
+    (guarded / "bad.json").write_text(json.dumps(bad))
+    line = _cli(["replay", "bad.json", "--html", "bad.html"], capsys, field, guarded)
+    assert "not a field of a pinid identification result" in line
+    assert main(["replay", "good.json", "--html", "good.html"]) == 0, capsys.readouterr().err
+    assert (guarded / "good.html").stat().st_size > 0
+
+
+def test_result_fields_cover_what_a_result_writes():
+    from pinid.identification import IdentificationResult
+    from pinid.identification.result import RESULT_FIELDS
+    from pinid.swing_path import default_swing_path
+
+    written = IdentificationResult("ipopt", "t", [], {}, default_swing_path(),
+                                   np.zeros(3)).to_dict()
+    assert set(written) <= set(RESULT_FIELDS)
 
 
 # --- SLIP data files: library loader and slip identify -------------------------------------

@@ -78,6 +78,7 @@ def synthetic_settings(args: argparse.Namespace, gains):
 
 
 def add_parser(subcommands) -> argparse.ArgumentParser:
+    from ..gains import WIDE_GAIN_BOUNDS
     from ..synthetic import SyntheticSettings
 
     parser = subcommands.add_parser("synth",
@@ -98,15 +99,14 @@ def add_parser(subcommands) -> argparse.ArgumentParser:
     parser.add_argument("--free-torques", action="store_true",
                         help="open-loop torques free at every node (torque_knot_interval "
                              "None): the walker outside the identification's knotted torques")
-    for _, flag, unit in GAIN_FLAGS:
+    for name, flag, unit in GAIN_FLAGS:
+        low, high = WIDE_GAIN_BOUNDS[name]
+        within = f"above 0, at most {high:g}" if name in ("P1", "P2") else f"{low:g} to {high:g}"
         parser.add_argument(f"--{flag.replace('_', '-')}", type=float,
                             help=f"true gain ({unit}; default "
-                                 f"{getattr(default(SyntheticSettings, 'gains'), _gain(flag))})")
+                                 f"{getattr(default(SyntheticSettings, 'gains'), name)}; "
+                                 f"{within}, within the identification's widest bounds)")
     parser.add_argument("--backend", default="ipopt", help="NLP backend (default ipopt)")
     parser.add_argument("-o", "--output", required=True, metavar="FILE", help="trial file")
     parser.set_defaults(func=run)
     return parser
-
-
-def _gain(flag: str) -> str:
-    return next(name for name, f, _ in GAIN_FLAGS if f == flag)

@@ -35,6 +35,13 @@ from .start import StartStrategy
 
 RESULT_FORMAT = "pinid-identification-result"
 RESULT_VERSION = 1
+RESULT_FIELDS: tuple[str, ...] = (
+    "format", "version", "backend", "trial", "trial_file", "participant", "swing_path",
+    "settings", "starts_from", "informed", "best", "starts", "similar_best", "truth",
+    "data_noise", "contact")
+"""The top-level fields of a result file: what :meth:`IdentificationResult.to_dict` writes,
+and ``contact``, the walker's contact parameters a replay reads. The replay refuses any other
+field, as trial files do: a body or model given there would be ignored, not replayed."""
 SIMILAR_BEST_TOLERANCE = 0.05
 """Starts whose tracking RMS is within this fraction of the best one's are "similar best"."""
 

@@ -18,7 +18,7 @@ import numpy as np
 from ..anthropometry import Participant
 from ..conventions import CONTACT_FRAMES
 from ..errors import InputError
-from ..identification.result import RESULT_FORMAT, RESULT_VERSION
+from ..identification.result import RESULT_FIELDS, RESULT_FORMAT, RESULT_VERSION
 from ..io.jsonfile import read_json
 from ..trial import FORMAT_NAME as TRIAL_FORMAT
 from ..trial import Trial, load_trial, trial_from_dict
@@ -161,6 +161,10 @@ def _source_from_result_dict(data: dict, base_dir: Path, name: str,
     if data.get("version") != RESULT_VERSION:
         raise InputError("version", f"{data.get('version')!r} is unsupported",
                          str(RESULT_VERSION))
+    unknown = sorted(set(data) - set(RESULT_FIELDS))
+    if unknown:
+        raise InputError(unknown[0], "is not a field of a pinid identification result (the "
+                         "replay builds the body from the participant)", ", ".join(RESULT_FIELDS))
     trial = _result_trial(data.get("trial_file"), base_dir, trial)
     participant = (Participant.from_dict(data["participant"]) if data.get("participant")
                    else trial.participant)
