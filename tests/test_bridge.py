@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import casadi as ca
 import numpy as np
 import pinocchio as pin
@@ -250,17 +248,29 @@ def test_com_and_energy(fns, model, states):
     _check("kinetic_energy vs crba", t_got.ravel(), 0.5 * np.einsum("ni,nij,nj->n", v, m_got, v))
 
 
-def test_print_errors():
-    """Summary of the maximum relative errors of the tests above (shown with pytest -s)."""
-    for name, err in ERRORS.items():
-        print(f"  {name:32s} {err:.2e}")
+def test_the_comparison_fails_beyond_its_tolerance():
+    """``_check``, behind every comparison above, measures the error relative to 1 + |ref|
+    per state, records it, and fails once it exceeds :data:`TOL`."""
+    ref = np.linspace(-3.0, 3.0, 4 * N_STATES)
+    _check("planted exact", ref.copy(), ref)
+    assert ERRORS["planted exact"] == 0.0
+    shifted = ref.copy()
+    shifted[5] += 0.5 * TOL * (1.0 + np.abs(ref.reshape(N_STATES, -1)[1]).max())
+    _check("planted within", shifted, ref)
+    assert ERRORS["planted within"] == pytest.approx(0.5 * TOL, rel=1e-6)
+    shifted[5] += 2.0 * TOL * (1.0 + np.abs(ref.reshape(N_STATES, -1)[1]).max())
+    with pytest.raises(AssertionError, match="planted beyond: relative error"):
+        _check("planted beyond", shifted, ref)
+    assert ERRORS["planted beyond"] == pytest.approx(2.5 * TOL, rel=1e-6)
 
 
-def test_build_time(urdf):
-    start = time.perf_counter()
-    bridge.build_functions(urdf, FRAMES)
-    elapsed = time.perf_counter() - start
-    assert elapsed < 1.0, f"building all Functions took {elapsed:.3f} s"
+def test_build_gives_every_function_for_every_frame(urdf):
+    """One build holds the dynamics and a kinematics row per requested frame (its speed is
+    ``bench/dynamics.py``'s to measure, not a test's)."""
+    fns = bridge.build_functions(urdf, FRAMES)
+    assert fns.frame_names == tuple(FRAMES)
+    assert fns.frame_translation.size_out(0) == (3, len(FRAMES))
+    assert fns.aba.size_out(0) == (9, 1) and fns.crba.size_out(0) == (9, 9)
 
 
 def test_path_input(urdf, tmp_path):
