@@ -78,6 +78,7 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+import pinocchio
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -434,7 +435,8 @@ json.dump({"derive_s": derive_s, "build_s": derive_s + build_s, "solve_s": solve
            "true_gains": h.numerical_gains.flatten().tolist(),
            "body": [float(v) for v in h.open_loop_par_map.values()],
            "unknowns": int(prob.num_free), "constraints": int(prob.num_constraints),
-           "versions": {"opty": opty.__version__, "cyipopt": cyipopt.__version__}},
+           "versions": {"opty": opty.__version__, "cyipopt": cyipopt.__version__,
+                        "IPOPT": ".".join(str(v) for v in cyipopt.IPOPT_VERSION)}},
           open(result_path, "w"))
 '''
 
@@ -496,6 +498,11 @@ def print_table(nodes: int, duration_s: float, seed: int, pinid: dict, opty: dic
     if opty:
         difference = 100 * np.abs(np.array(pinid["gains"]) / np.array(opty["gains"]) - 1).max()
         print(f"largest gain difference pinid vs opty: {difference:.3g} %")
+    versions = f"pinid: casadi {ca.__version__}, pinocchio {pinocchio.__version__}"
+    if opty:
+        versions = (f"opty {opty['versions']['opty']}, cyipopt {opty['versions']['cyipopt']}, "
+                    f"IPOPT {opty['versions']['IPOPT']}; " + versions)
+    print(versions)
     if data_check is not None:
         print(f"pinid's model simulating the same draws: largest state difference from opty's "
               f"simulation {data_check:.2g} (rad, rad/s)")
