@@ -1,9 +1,11 @@
 """The text around the code says what and why, never what a run measured.
 
-Docstrings and comments of ``pinid/`` and ``backends/`` carry no run log: no trial names such
-as ``S1's``, no dated or numbered runs or sessions, no "measured on …" narrative with the
-iterations and seconds a run took (measurements belong to ``docs/benchmarks.md`` and the
-benches). ``backends/`` knows NLPs only, so its text names nothing of gait.
+Docstrings and comments of ``pinid/`` and ``backends/`` carry no run log: no trial names in
+the possessive, no dated or numbered runs or sessions, no narrative of what a run measured,
+with the iterations and seconds it took (measurements belong to ``docs/benchmarks.md`` and the
+benches). ``backends/`` knows NLPs only, so its text names nothing of gait. The tests' own
+docstrings and comments carry no such narrative either (there the Table-1 participants they
+use, F1 or M3, are inputs, not runs).
 """
 
 from __future__ import annotations
@@ -70,6 +72,12 @@ def _package_findings(package: str, gait: bool) -> list[str]:
     return [f"{path.relative_to(REPO)}:{found}"
             for path in sorted((REPO / package).rglob("*.py"))
             for found in source_findings(path.read_text(encoding="utf-8"), gait)]
+
+
+def test_no_run_log_in_the_tests_text():
+    found = [entry for entry in _package_findings("tests", gait=False)
+             if "a trial's name" not in entry]
+    assert not found, "\n".join(found)
 
 
 @pytest.mark.parametrize("package", ["pinid", "backends"])

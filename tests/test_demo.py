@@ -38,8 +38,7 @@ def test_demo_writes_every_output(tmp_path):
     best, truth = result["best"], result["truth"]["gains"]
     assert best is not None and best["status"] == "converged", result["starts"]
     # recovered: P1, P2 within 2 %, each PD gain within three standard errors of the truth
-    # (those expected at the truth for the trial's 0.5° noise) or on a bound (measured: both
-    # starts converged to RMS 0.45°, every PD gain within 0.8 of its own standard errors)
+    # (those expected at the truth for the trial's 0.5° noise) or on a bound
     trial = load_trial(folder / "trial.json")
     expected = expected_standard_errors(trial, GaitModel.from_urdf(folder / "S1.urdf"))
     assert not unrecovered_gains(best["gains"], expected, truth), (best["gains"], expected, truth)

@@ -35,10 +35,10 @@ def synthetic():
 
 
 def test_default_starts_recover_the_gains_as_far_as_the_noise_allows(synthetic):
-    """First the linearised standard errors at the truth, 0.5° noise on 10 s (measured P1
-    0.70 %, P2 0.31 %, Kp/Kd hip 17.6 %/14.1 %, Kp/Kd knee 27.1 %/23.5 %): P1, P2 are pinned far
-    below 2 %, while 10 % on the PD gains is beyond what such a trial holds, whatever the
-    solver. Then what ``pinid identify`` does by default: two starts, the informed
+    """First the linearised standard errors at the truth, 0.5° noise on 10 s: P1, P2 are
+    pinned far below 2 % (under 1 %), while the PD gains' are a tenth to a third of their
+    values, so 10 % on the PD gains is beyond what such a trial holds, whatever the solver.
+    Then what ``pinid identify`` does by default: two starts, the informed
     estimate and a copy perturbed around it, the best kept. (One test, not two: a third test
     in this file reorders pytest-xdist's schedule so that two long files queue on one
     worker.)"""

@@ -6,12 +6,9 @@ The trial: a generic 1.80 m, 75 kg man, 10 s at 1.2 m/s, 0.5° noise, seed 1, ma
 command a user runs. The identification: knotted open-loop torques, contact-phase rows, a
 fixed-gain stage before the gains are freed; one start (the first of ``WRONG``). Asserted: P1,
 P2 within 2 %, R² ≥ 0.99, every PD gain not on a bound within three of its standard errors.
-Measured before the torque knots at the phase changes became the default (a clean-clone
-.ci/run on a 2-core machine): converged after 3587 iterations, 1230 s, RMS 0.472°, P1 −0.2 %,
-P2 +0.2 %, Kp/Kd hip −4.3 %/−0.4 %, Kp/Kd knee −17.4 %/−16.7 %. With the node derivatives and
-the acceptable stop the test passed in 96 s (``pytest -n 2``), so CI runs it. F1 (the default
-starts a user gets) is in ``test_identification.py``. The same start with every stage solved by
-sqp-osqp must recover the gains too, at an RMS within 2 % of IPOPT's.
+F1 (the default starts a user gets) is in ``test_identification.py``. The same start with every
+stage solved by sqp-osqp must recover the gains too, at an RMS within 2 % of IPOPT's.
+``bench/identify.py`` measures the time and iterations of this identification.
 """
 
 import subprocess
@@ -85,9 +82,8 @@ def test_default_formulation_recovers_gains_from_a_wrong_start(ipopt_identificat
 @pytest.mark.slow
 def test_sqp_osqp_recovers_gains_from_the_same_wrong_start(ipopt_identification):
     """The same identification with every stage solved by sqp-osqp (its interior phase keeps
-    the first iterates off the bounds; without it the gains were not recovered: RMS 0.75°,
-    Kp_hip +77 %): converged, recovered, RMS within 2 % of IPOPT's. Measured: RMS 0.4426°
-    (IPOPT 0.4426°), 512 iterations, 121 s (another start beside it)."""
+    the first iterates off the bounds; without it the SQP can end in another minimum):
+    converged, recovered, RMS within 2 % of IPOPT's."""
     trial, model, ipopt = ipopt_identification
     result = identify(trial, starts=1, seed=1, model=model, initial_gains=WRONG[:1],
                       backend="sqp-osqp")

@@ -4,16 +4,8 @@ m, 62 kg walker at 1.6 m/s (the 1.2-m/s case is F1 in ``test_identification.py``
 ``pinid identify`` makes them; asserted: the trial recovered (P1, P2 within 2 %, each PD gain
 within three of the standard errors expected at the truth, or on a bound).
 
-Measured with ``python bench/basins.py --trials 1.62:54:0.8 1.70:62:1.6 --duration 10
---starts 2 --strategies informed`` (2-core machine shared with other jobs): at 0.8 m/s both
-starts converged to the same minimum (812 and 1791 iterations, 511 s and 965 s), RMS 0.446°
-(the truth's own 0.510°), P1 +1.6 %, P2 −0.3 %, every PD gain within 1.5 expected standard
-errors or on a bound; at 1.6 m/s the informed start after 2241 iterations, 1535 s, RMS 0.501°,
-its copy after 936 iterations, 640 s, RMS 0.453° (kept: P1 +0.3 %, P2 0.0 %, PD gains within
-2.4 expected standard errors). This file passed in 1636 s and 1790 s (``pytest -m long -n 2``),
-which CI's time budget could not hold beside the 1.2-m/s case; with the node derivatives and
-the acceptable stop the two cases took 151 s and 224 s (``pytest -n 2``, beside the wrong-start
-test), so CI runs them.
+``python bench/basins.py --trials 1.62:54:0.8 1.70:62:1.6 --duration 10 --starts 2
+--strategies informed`` runs the same starts and measures them.
 """
 
 import pytest

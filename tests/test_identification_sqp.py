@@ -1,13 +1,10 @@
 """F1's 10-s trial identified with every stage solved by sqp-osqp (slow; run by .ci/run), from
 the first of the three wrong starts (gains 30–50 % off the truth), pinid's default formulation.
 
-Measured (``identify(..., backend="sqp-osqp", initial_gains=WRONG[:1])``, 2 cores shared):
-converged after 519 iterations, 125 s, RMS 0.449° (IPOPT from the same start 0.459°), P1
-−0.2 %, P2 −0.1 %, Kp/Kd hip +20.7 %/−1.9 %, Kp/Kd knee −27.8 %/−16.7 % (Kd_knee on its
-bound). With the interior phase's old tolerance (10 mu per barrier problem) it converged in
-another minimum (RMS 0.577°, Kp_hip +142 %): the test fails there. Asserted: converged,
-recovered (P1, P2 within 2 %, each PD gain within three expected standard errors or on a
-bound), RMS under 1.5 × the noise.
+The SQP's interior phase must keep it in the truth's basin: with a looser phase tolerance
+(IPOPT's 10 mu per barrier problem) it can converge in another minimum, and the test fails
+there. Asserted: converged, recovered (P1, P2 within 2 %, each PD gain within three expected
+standard errors or on a bound), RMS under 1.5 × the noise.
 """
 
 import pytest

@@ -3,9 +3,8 @@ periods (so 6-s synthetic trials), through ``pinid study run`` and ``pinid study
 SIGKILL and a resume; a separately started Dask scheduler and worker: 4 trials × 3 periods × 2
 starts = 24 starts.
 
-M3 stands in for M5 of earlier versions: M5's 6-s closed-loop synthesis at 1.2 m/s (drawn truth,
-IPOPT on the expanded graph) ends at IPOPT's iteration limit with either periodic gait, two belt
-seeds and up to 8000 iterations (measured; the README's study section says so).
+M3 stands in for M5 (docs/benchmarks.md says why): a smoke study checks the machinery, not a
+body whose synthesis is hard.
 
 CI time is shared: one module-scoped uninterrupted run synthesizes the trials and solves every
 start; the kill and cluster tests copy its trials and every start but F1's four period-1
