@@ -3,7 +3,7 @@
 
     python bench/c3d_files.py /work/data/Qualisys.c3d,65,1.6 /work/data/walk.c3d \\
         tests/data/walk_cgm_excerpt.c3d tests/data/walking5_excerpt.c3d,72,1.8
-    nice -n 5 python bench/c3d_files.py --identify --gain-bounds paper wide \\
+    nice -n 5 python bench/c3d_files.py --identify --gain-bounds paper,wide \\
         tests/data/walking5_excerpt.c3d,72,1.8 /work/data/Qualisys.c3d,65,1.6
 
 Each file is ``PATH[,MASS_KG,HEIGHT_M]`` (mass and height for files whose parameters lack them);
@@ -157,11 +157,14 @@ def main() -> None:
     parser.add_argument("files", nargs="+", metavar="PATH[,MASS_KG,HEIGHT_M]")
     parser.add_argument("--map", type=Path, help="marker map for every file")
     parser.add_argument("--identify", action="store_true", help="also run pinid identify")
-    parser.add_argument("--gain-bounds", nargs="+", default=["paper"],
-                        choices=("paper", "wide"))
+    parser.add_argument("--gain-bounds", default="paper", metavar="paper,wide",
+                        help="pinid identify's --gain-bounds, one identification each "
+                             "(comma-separated; default paper)")
     parser.add_argument("--starts", type=int, default=10, help="starts (pinid's default 10)")
     parser.add_argument("--workdir", type=Path, default=Path("/tmp/pinid_c3d_bench"))
     args = parser.parse_args()
+    if not set(args.gain_bounds.split(",")) <= {"paper", "wide"}:
+        parser.error(f"--gain-bounds {args.gain_bounds}: expected paper, wide or paper,wide")
     for spec in args.files:
         path, mass, height = parse_file(spec)
         marker_map = c3d.load_marker_map(pick_map(path, args.map))
@@ -170,7 +173,7 @@ def main() -> None:
         if args.identify:
             args.workdir.mkdir(parents=True, exist_ok=True)
             imported = c3d.read_c3d_trial(path, marker_map, mass_kg=mass, height_m=height)
-            for bounds in args.gain_bounds:
+            for bounds in args.gain_bounds.split(","):
                 identify_trial(imported, args.workdir, bounds, args.starts)
 
 

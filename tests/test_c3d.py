@@ -167,6 +167,10 @@ def test_cli_import_writes_a_trial(tmp_path, capsys):
     assert "plates hit: 2 of 2" in printed and "labels used: RHJC" in printed
     trial = load_trial(out)
     assert trial.participant.mass_kg == 72.0 and len(trial.time_s) == 90
+    assert trial.name == "walking5_excerpt"
+    code = main(["import", "c3d", str(WALKING5), "--markers", str(MAPS / "opensim_walking.toml"),
+                 "--mass", "72", "--height", "1.8", "--name", "overground", "-o", str(out)])
+    assert code == 0 and load_trial(out).name == "overground"
 
 
 def test_synthetic_round_trip(walking, tmp_path):

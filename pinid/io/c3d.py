@@ -728,10 +728,10 @@ def read_c3d_trial(path: str | os.PathLike, marker_map: MarkerMap,
 
     points: dict[str, np.ndarray] = {}
     for side in SIDES:
-        for name in READ_MARKERS:
-            if name == "shoulder":
+        for point in READ_MARKERS:
+            if point == "shoulder":
                 continue
-            points[marker_name(side, name)] = sagittal(landmark(side, name))
+            points[marker_name(side, point)] = sagittal(landmark(side, point))
     hip_mid = 0.5 * (points[marker_name("r", "hip")] + points[marker_name("l", "hip")])
     for side in SIDES:
         if marker_map.trunk_top:
