@@ -441,6 +441,19 @@ json.dump({"derive_s": derive_s, "build_s": derive_s + build_s, "solve_s": solve
 '''
 
 
+def opty_problem(python: str) -> str | None:
+    """Why ``python`` cannot run opty's side (one line), or None if it can."""
+    try:
+        done = subprocess.run([python, "-c", "import opty, cyipopt, pydy, yeadon"],
+                              capture_output=True, text=True)
+    except OSError as error:
+        return f"{python} cannot be run ({error.strerror})"
+    if done.returncode != 0:
+        lines = done.stderr.strip().splitlines()
+        return f"{python} cannot import opty's stack ({lines[-1] if lines else 'no output'})"
+    return None
+
+
 def run_opty(python: str, examples: Path, nodes: int, duration_s: float, seed: int,
              workdir: Path, repeat: int = 1) -> tuple[dict, Path]:
     """Run :data:`OPTY_SCRIPT` under ``python`` in ``examples``; (its result, its data file)."""
@@ -518,7 +531,8 @@ def _parser() -> argparse.ArgumentParser:
                         help="IPOPT solves timed after the first, from the same start; the "
                              "fastest is reported (each side's first solve is in its total)")
     parser.add_argument("--opty-python", default=sys.executable,
-                        help="interpreter with opty, cyipopt, pydy and yeadon")
+                        help="interpreter with opty, cyipopt, pydy and yeadon (default: this "
+                             "one)")
     parser.add_argument("--opty-examples", type=Path,
                         help="folder with opty's model_park2004.py and JasonYeadonMeas.txt")
     parser.add_argument("--pinid-only", action="store_true",
@@ -564,6 +578,10 @@ def main(argv: list[str] | None = None) -> int:
         if examples is None or not (examples / "model_park2004.py").is_file():
             parser.error("--opty-examples: give the folder holding opty 1.5's "
                          "model_park2004.py and JasonYeadonMeas.txt")
+        problem = opty_problem(args.opty_python)
+        if problem:
+            parser.error(f"--opty-python: {problem}; see this bench's set-up, or run "
+                         "--pinid-only")
         opty, data_path = run_opty(args.opty_python, examples.resolve(), args.nodes,
                                    args.duration, args.seed, folder, args.repeat)
         body = Park2004Body.from_values(opty["body"])
@@ -577,8 +595,13 @@ def main(argv: list[str] | None = None) -> int:
     print(f"data, opty's IPOPT log and result in {folder}")
     print_table(args.nodes, args.duration, args.seed, pinid, opty, data_check)
     if args.json:
-        args.json.write_text(json.dumps({"pinid": pinid, "opty": opty,
-                                         "data_check": data_check}, indent=1))
+        try:
+            args.json.write_text(json.dumps({"pinid": pinid, "opty": opty,
+                                             "data_check": data_check}, indent=1))
+        except OSError as error:
+            print(f"peers: --json: {args.json} cannot be written ({error.strerror})",
+                  file=sys.stderr)
+            return 1
     return 0
 
 

@@ -12,12 +12,13 @@ The identification runs on the same draws with the noise switched off, so only t
 rule's discretisation error separates the identified gains from the truth: at 101 nodes over
 1 s (h = 0.01 s) the largest error is 1.4 % (k_10, the weakest gain), the rest are within
 0.6 %. With the example's noise the gains of so short a trial are 20-100 % off, which tests
-nothing. The whole file runs in about 2 s.
+nothing. The whole file runs in a few seconds.
 """
 
 from __future__ import annotations
 
 import importlib.util
+import json
 import sys
 from pathlib import Path
 
@@ -81,3 +82,17 @@ def test_bad_nodes_is_a_one_line_usage_error(peers, capsys):
     assert exit_info.value.code == 2
     message = capsys.readouterr().err.strip().splitlines()[-1]
     assert message.endswith("--nodes: 2 is fewer than 3")
+
+
+def test_pinid_only_run_prints_the_table(peers, tmp_path, capsys):
+    target = tmp_path / "result.json"
+    code = peers.main(["--pinid-only", "--nodes", "101", "--duration", "1", "--repeat", "1",
+                       "--workdir", str(tmp_path), "--json", str(target)])
+    assert code == 0
+    printed = capsys.readouterr().out
+    assert "101 nodes over 1 s" in printed and "IPOPT iterations" in printed
+    assert (tmp_path / "park2004_data.npz").is_file()
+    stored = json.loads(target.read_text())
+    assert stored["opty"] is None and stored["pinid"]["converged"]
+    assert stored["pinid"]["unknowns"] == 4 * 101 + 8
+    assert stored["pinid"]["constraints"] == 4 * 100
