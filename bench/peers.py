@@ -511,6 +511,7 @@ def print_table(nodes: int, duration_s: float, seed: int, pinid: dict, opty: dic
     if opty:
         difference = 100 * np.abs(np.array(pinid["gains"]) / np.array(opty["gains"]) - 1).max()
         print(f"largest gain difference pinid vs opty: {difference:.3g} %")
+    print(f"pinid's backend options: {pinid['options']}")
     versions = f"pinid: casadi {ca.__version__}, pinocchio {pinocchio.__version__}"
     if opty:
         versions = (f"opty {opty['versions']['opty']}, cyipopt {opty['versions']['cyipopt']}, "
@@ -519,6 +520,16 @@ def print_table(nodes: int, duration_s: float, seed: int, pinid: dict, opty: dic
     if data_check is not None:
         print(f"pinid's model simulating the same draws: largest state difference from opty's "
               f"simulation {data_check:.2g} (rad, rad/s)")
+
+
+def _option_value(text: str) -> int | float | str:
+    """An IPOPT option's value: an int, else a float, else the text."""
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -539,6 +550,9 @@ def _parser() -> argparse.ArgumentParser:
                         help="simulate the data with pinid's model and solve pinid's side only")
     parser.add_argument("--hessian", choices=("exact", "limited-memory"), default="exact",
                         help="pinid's IPOPT Hessian")
+    parser.add_argument("--ipopt-option", action="append", default=[], metavar="NAME=VALUE",
+                        help="an IPOPT option for pinid's side (repeatable), e.g. "
+                             "mu_strategy=adaptive")
     parser.add_argument("--expand", action="store_true",
                         help="pinid: evaluate f and g on the expanded SX graph")
     parser.add_argument("--workdir", type=Path,
@@ -560,6 +574,14 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--repeat: {args.repeat} is fewer than 1")
     if not args.duration > 0:
         parser.error(f"--duration: {args.duration} s is not positive")
+    options = {**IPOPT_OPTIONS, "hessian_approximation": args.hessian}
+    for option in args.ipopt_option:
+        name, equals, value = option.partition("=")
+        if not (name and equals and value):
+            parser.error(f"--ipopt-option: {option!r} is not NAME=VALUE")
+        options[name] = _option_value(value)
+    if args.expand:
+        options["expand"] = True
     opty = data_check = None
     body = Park2004Body()
     folder = args.workdir or Path(tempfile.gettempdir()) / f"pinid-peers-{args.nodes}"
@@ -588,9 +610,6 @@ def main(argv: list[str] | None = None) -> int:
         data = Park2004Data.load(data_path)
         mine = simulate_data(args.nodes, args.duration, args.seed, body)
         data_check = float(np.abs(mine.x - data.x).max())
-    options = {**IPOPT_OPTIONS, "hessian_approximation": args.hessian}
-    if args.expand:
-        options["expand"] = True
     pinid = identify(data, body, options, args.repeat)
     print(f"data, opty's IPOPT log and result in {folder}")
     print_table(args.nodes, args.duration, args.seed, pinid, opty, data_check)
