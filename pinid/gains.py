@@ -120,3 +120,25 @@ def unrecovered_gains(gains: dict[str, float], standard_errors: dict[str, float 
         if error is None or abs(gains[name] - truth[name]) > se_factor * error:
             missed.append(name)
     return missed
+
+
+def check_true_gains(gains: Gains) -> Gains:
+    """``gains``, or an :class:`~pinid.errors.InputError` naming the first gain a synthesis
+    refuses: one outside the widest bounds the identification can be given
+    (:data:`WIDE_GAIN_BOUNDS`), which it could then not recover, or a P1, P2 that
+    is not positive. Positive foot-placement gains are the feedback that keeps the walker
+    upright (a step lengthens as the pelvis gets ahead of the stance foot or speeds up), and a
+    truth of 0 has no relative error. PD gains below the paper's bounds are allowed: the
+    identification reaches them with the wide bounds (``pinid identify --gain-bounds wide``)."""
+    for name in GAIN_NAMES:
+        low, high = WIDE_GAIN_BOUNDS[name]
+        value = getattr(gains, name)
+        placement = name in ("P1", "P2")
+        if (value <= 0.0 if placement else value < low) or value > high:
+            unit = "" if GAIN_UNITS[name] == "-" else f" {GAIN_UNITS[name]}"
+            expected = (f"0 < {name} <= {high:g}: positive foot-placement feedback, within "
+                        f"the identification's widest bounds, {low:g} to {high:g}" if placement
+                        else f"{low:g} to {high:g}{unit}: the identification's widest bounds")
+            raise InputError(f"gains.{name}", f"{value:g} is out of range for a synthesis",
+                             expected)
+    return gains

@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from pinid.errors import InputError
-from pinid.gains import GAIN_NAMES
+from pinid.gains import GAIN_NAMES, Gains, check_true_gains
 
 SEXES: tuple[str, ...] = ("female", "male", "unspecified")
 PERIODIC_METHODS: tuple[str, ...] = ("continuation", "direct")
@@ -212,7 +212,13 @@ def _gains(where: str, gains: Any) -> dict[str, float]:
     missing = [n for n in GAIN_NAMES if n not in gains]
     if missing:
         raise InputError(f"{where}.{missing[0]}", "is missing", "all of " + ", ".join(GAIN_NAMES))
-    return {n: _number(f"{where}.{n}", gains[n], -1e6, 1e6) for n in GAIN_NAMES}
+    values = {n: _number(f"{where}.{n}", gains[n], -1e6, 1e6) for n in GAIN_NAMES}
+    try:  # what a synthesis accepts, refused here rather than in a worker later
+        check_true_gains(Gains(**values))
+    except InputError as error:
+        name = error.field.rpartition(".")[2]
+        raise InputError(f"{where}.{name}", str(error).split(": ", 1)[1]) from None
+    return values
 
 
 def _trial(index: int, entry: Any, participants: dict, folder: Path) -> TrialSpec:
