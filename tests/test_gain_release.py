@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
+from pinid.closed_loop import GAIN_SCALES
 from pinid.errors import InputError
 from pinid.gains import GAIN_NAMES, PAPER_GAIN_BOUNDS, WIDE_GAIN_BOUNDS
 from pinid.identification import Formulation
@@ -58,11 +59,16 @@ class _NLP:
     ubx: np.ndarray
 
 
+SCALES = GAIN_SCALES
+
+
 @dataclass(frozen=True)
 class _Variables:
+    """The gains at raw indices 3–8, scaled as the closed loop's unknowns are."""
+
     def locate(self, name: str):
         assert name == "gains"
-        return slice(3, 3 + len(GAIN_NAMES)), (len(GAIN_NAMES),)
+        return np.arange(3, 3 + len(GAIN_NAMES)), SCALES
 
 
 @dataclass(frozen=True)
@@ -75,14 +81,16 @@ def test_released_problem_starts_at_the_solution_with_only_the_gain_bounds_widen
     size = 3 + len(GAIN_NAMES) + 2
     lower = np.full(size, -1.0)
     upper = np.full(size, 1.0)
-    lower[3:9] = [PAPER_GAIN_BOUNDS[n][0] for n in GAIN_NAMES]
-    upper[3:9] = [PAPER_GAIN_BOUNDS[n][1] for n in GAIN_NAMES]
+    lower[3:9] = np.array([PAPER_GAIN_BOUNDS[n][0] for n in GAIN_NAMES]) / SCALES
+    upper[3:9] = np.array([PAPER_GAIN_BOUNDS[n][1] for n in GAIN_NAMES]) / SCALES
     problem = _Problem(_NLP(np.zeros(size), lower.copy(), upper.copy()), _Variables())
     solution = np.arange(size, dtype=float)
     wider = released_gains(problem, solution, WIDE_GAIN_BOUNDS)
     np.testing.assert_array_equal(wider.nlp.x0, solution)
-    np.testing.assert_array_equal(wider.nlp.lbx[3:9], [WIDE_GAIN_BOUNDS[n][0] for n in GAIN_NAMES])
-    np.testing.assert_array_equal(wider.nlp.ubx[3:9], [WIDE_GAIN_BOUNDS[n][1] for n in GAIN_NAMES])
+    np.testing.assert_allclose(wider.nlp.lbx[3:9] * SCALES,
+                               [WIDE_GAIN_BOUNDS[n][0] for n in GAIN_NAMES])
+    np.testing.assert_allclose(wider.nlp.ubx[3:9] * SCALES,
+                               [WIDE_GAIN_BOUNDS[n][1] for n in GAIN_NAMES])
     outside = np.r_[0:3, 9:size]
     np.testing.assert_array_equal(wider.nlp.lbx[outside], lower[outside])
     np.testing.assert_array_equal(wider.nlp.ubx[outside], upper[outside])

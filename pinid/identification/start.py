@@ -136,10 +136,10 @@ def released_gains(problem: ClosedLoopProblem, x: np.ndarray,
                    bounds: dict[str, tuple[float, float]]) -> ClosedLoopProblem:
     """``problem`` started at its solution ``x`` with the gains' bounds widened to ``bounds``
     (the same NLP structure, so the same built solver)."""
-    index, _ = problem.variables.locate("gains")
+    index, scale = problem.variables.locate("gains")  # the NLP's unknowns are scaled
     lbx, ubx = np.array(problem.nlp.lbx, float), np.array(problem.nlp.ubx, float)
-    lbx[index] = [bounds[name][0] for name in GAIN_NAMES]
-    ubx[index] = [bounds[name][1] for name in GAIN_NAMES]
+    lbx[index] = np.array([bounds[name][0] for name in GAIN_NAMES]) / scale
+    ubx[index] = np.array([bounds[name][1] for name in GAIN_NAMES]) / scale
     return dataclasses.replace(problem, nlp=dataclasses.replace(
         problem.nlp, lbx=lbx, ubx=ubx, x0=np.asarray(x, float)))
 
