@@ -46,7 +46,7 @@ from basins import recovered  # noqa: E402
 
 import pinid  # noqa: E402
 from pinid.benchmark import PARTICIPANT, cache_dir, reference_model  # noqa: E402
-from pinid.gains import GAIN_NAMES, unrecovered_gains  # noqa: E402
+from pinid.gains import GAIN_BOUNDS, GAIN_NAMES, unrecovered_gains  # noqa: E402
 from pinid.identification import expected_standard_errors, fit_metrics  # noqa: E402
 from pinid.io.atomic import write_text_atomic  # noqa: E402
 from pinid.periodic import periodic_gait  # noqa: E402
@@ -99,8 +99,8 @@ def judge(kind: str, speed: float, trial: Trial, result) -> dict:
            "status": best.status if best else "failed", "rms": best.rms_deg if best else np.nan,
            "r2": best.r2 if best else np.nan, "gains": best.gains if best else {},
            "time": sum(s.wall_time_s for s in result.starts)}
-    # basins.recovered reads only the case's trial and expected errors
-    case = SimpleNamespace(trial=trial, expected_errors=expected)
+    # basins.recovered reads only the case's trial, expected errors and gain bounds
+    case = SimpleNamespace(trial=trial, expected_errors=expected, bounds=dict(GAIN_BOUNDS))
     row["recovered"] = recovered({"gains": row["gains"], "status": row["status"]}, case)
     row["missed"] = unrecovered_gains(row["gains"], expected, truth) if row["gains"] \
         else list(GAIN_NAMES)
