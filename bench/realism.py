@@ -1,7 +1,8 @@
 """Realism bench: pinid's periodic gait and a synthetic trial against Winter's normal gait.
 
     python bench/realism.py [--height 1.80 --mass 75] [--speeds 0.8 1.2 1.6]
-        [--duration 10] [--no-synthetic] [--tracking-weights 0 10] [--progress]
+        [--duration 10] [--no-synthetic] [--tracking-weights 0 10] [--stance-percent 62]
+        [--belt-centred] [--progress]
 
 For each speed: the periodic gait (:func:`pinid.periodic.periodic_gait`) repeated over three
 cycles (:func:`pinid.periodic.periodic_trial`), and a synthetic trial from it
@@ -14,6 +15,10 @@ plantarflexion positive; "@" gives the % of the stride), the solve times, and th
 belt speed minus the speed asked for. ``--tracking-weights`` solves the periodic gaits with each
 weight of the Winter tracking term (:func:`pinid.periodic.solve_periodic_gait`; 0, the default,
 is pinid's gait); each column then lists the realism targets (:data:`TARGETS`) it misses.
+``--stance-percent`` holds the periodic gaits' stance duration by contact-phase constraints
+(``stance_percent`` of :func:`pinid.periodic.solve_periodic_gait`; off by default);
+``--belt-centred`` centres the trials' belt-speed perturbation (``belt_centred`` of
+:class:`pinid.synthetic.SyntheticSettings`).
 """
 
 from __future__ import annotations
@@ -109,6 +114,11 @@ def main() -> None:
                         help="the periodic gaits only")
     parser.add_argument("--tracking-weights", type=float, nargs="+", default=[0.0],
                         help="weights of the periodic gait's Winter tracking term (per rad²)")
+    parser.add_argument("--stance-percent", type=float, default=None,
+                        help="the periodic gaits' stance duration (%% of the stride; "
+                             "default: free)")
+    parser.add_argument("--belt-centred", action="store_true",
+                        help="centre the synthetic trials' belt-speed perturbation")
     parser.add_argument("--progress", action="store_true", help="print every solve")
     args = parser.parse_args()
     participant = Participant(args.height, args.mass, "bench")
@@ -123,7 +133,8 @@ def main() -> None:
         label = f"{speed:.1f}" + (f" w{weight:g}" if weight else "")
         start = time.perf_counter()
         try:
-            gait = periodic_gait(model, speed, tracking_weight=weight, progress=args.progress)
+            gait = periodic_gait(model, speed, tracking_weight=weight, progress=args.progress,
+                                 stance_percent=args.stance_percent)
         except PinidError as error:
             columns.append((f"periodic {label}", None))
             notes.append(f"periodic {label}: {error}")
@@ -143,7 +154,7 @@ def main() -> None:
             continue
         start = time.perf_counter()
         synthetic = make_synthetic_trial(model, participant, speed, args.duration,
-                                         periodic=gait)
+                                         periodic=gait, belt_centred=args.belt_centred)
         synthetic_s = time.perf_counter() - start
         trial = synthetic.trial
         features, strides = stride_features(trial, np.asarray(trial.truth["q"]), reference)
@@ -154,7 +165,8 @@ def main() -> None:
     rows = [*ROWS, ("mean belt speed - asked (m/s)", "belt_bias_mps", None)]
     width = max(len(label) for label, _, _ in rows) + 2
     header = "".join(f"{name:>17}" for name, _ in columns)
-    print(f"{args.height:.2f} m, {args.mass:.0f} kg")
+    stance = "" if args.stance_percent is None else f", stance held at {args.stance_percent:g} %"
+    print(f"{args.height:.2f} m, {args.mass:.0f} kg{stance}")
     print(f"{'feature (deg)':<{width}}{header}")
     for label, key, at in rows:
         cells = []

@@ -6,7 +6,9 @@ its start (walking in place on the treadmill: average speed zero in the treadmil
 half-cycle duration is fixed from the typical cadence at the speed (or left free on request).
 Objective: mean squared joint torque plus small acceleration, GRF-rate and foot-slip penalties;
 optionally (``tracking_weight`` > 0, off by default) a term pulling the leg angles towards
-Winter's normal-gait averages (:func:`winter_tracking_target`).
+Winter's normal-gait averages (:func:`winter_tracking_target`), and optionally
+(``stance_percent``, off by default) contact-phase constraints that fix the stance duration
+(:func:`stance_schedule`).
 The start is a sinusoidal guess; higher speeds are reached by continuation, each solve
 warm-starting the next, and compared with one solve straight from the guess (the lower-effort
 converged gait is kept).
@@ -26,7 +28,7 @@ from backends import NLP, get_backend
 from .collocation import Variables, backward_euler_defects
 from .conventions import GRAVITY_MPS2
 from .errors import InputError, PinidError, check_number
-from .events import gait_events
+from .events import CONTACT_THRESHOLD_BW, gait_events
 from .limits import EFFORT_LIMIT_NM, VELOCITY_LIMIT_RADPS, joint_bounds
 from .model import NQ, NU, GaitModel
 from .reference import winter_normal
@@ -36,6 +38,8 @@ TORQUE_SCALE_NM = 100.0
 ACCELERATION_WEIGHT = 0.01
 FORCE_RATE_WEIGHT = 0.3
 SLIP_WEIGHT = 10.0
+STANCE_MARGIN_BW = 0.01
+"""Margin (body weights) of the stance constraints around the events' contact threshold."""
 
 
 def typical_cadence_steps_per_min(speed_mps: float) -> float:
@@ -97,6 +101,69 @@ def winter_tracking_target(nodes: int) -> np.ndarray:
     return np.radians(np.vstack([reference.at(percent), reference.at(percent + 50.0)]))
 
 
+def stance_schedule(nodes: int, stance_percent: float) -> tuple[np.ndarray, np.ndarray]:
+    """Which nodes of the half cycle have the right and the left leg loaded (+1), unloaded
+    (−1) or free (0), for right heel strike at node 0 and toe-off at ``stance_percent`` of the
+    stride (the left leg's toe-off at ``stance_percent`` − 50 % of it, inside the half cycle).
+
+    The right leg is loaded after node 0; the left one up to its toe-off and unloaded after
+    it until its heel strike at the last node. Nodes at an event are free, so the stance the
+    events detect is within two nodes' time of ``stance_percent``.
+    """
+    percent = np.linspace(0.0, 50.0, nodes)
+    double = stance_percent - 50.0
+    right = np.where(np.arange(nodes) > 0, 1, 0)
+    left = np.where(percent < double, 1, np.where(percent > double, -1, 0))
+    left[-1] = 0
+    return right, left
+
+
+def _stance_constraints(model: GaitModel, q, v, belt, stance_percent: float):
+    """(g, lbg, ubg) holding each leg's vertical load (body weights) above the events'
+    threshold + margin where :func:`stance_schedule` loads it and below threshold − margin
+    where it unloads it."""
+    nodes = q.shape[1]
+    forces = model.contact_forces.map(nodes, "serial")(q, v, belt)
+    vertical = ca.reshape(forces[1, :], 4, nodes) / (model.mass_kg * GRAVITY_MPS2)
+    rows, lower, upper = [], [], []
+    for leg, schedule in zip((slice(0, 2), slice(2, 4)), stance_schedule(nodes, stance_percent),
+                             strict=True):
+        for k in np.nonzero(schedule)[0]:
+            rows.append(ca.sum1(vertical[leg, int(k)]))
+            if schedule[k] > 0:
+                lower.append(CONTACT_THRESHOLD_BW + STANCE_MARGIN_BW)
+                upper.append(np.inf)
+            else:
+                lower.append(-np.inf)
+                upper.append(CONTACT_THRESHOLD_BW - STANCE_MARGIN_BW)
+    return ca.vertcat(*rows), np.array(lower), np.array(upper)
+
+
+def _penalties(model: GaitModel, q, v, belt, h, weights: tuple[float, float, float]):
+    """Acceleration, vertical-force-rate and foot-slip penalties (``weights`` in that order)."""
+    acceleration_weight, force_rate_weight, slip_weight = weights
+    nodes = q.shape[1]
+    # A small acceleration penalty keeps heel strikes soft (no impact spikes on the stiff
+    # contact model) without changing the character of the minimum-effort gait.
+    acceleration = (v[:, 1:] - v[:, :-1]) / h
+    smoothness = acceleration_weight * ca.sumsqr(acceleration / GRAVITY_MPS2) / (nodes - 1)
+    # Penalising the rate of change of the vertical contact forces (in body weights per 0.1 s)
+    # keeps heel strikes from producing impact spikes on the stiff contact model.
+    weight = model.mass_kg * GRAVITY_MPS2
+    points = 4
+    forces = model.contact_forces.map(nodes, "serial")(q, v, belt)  # 2 × (4 N), node-major
+    vertical = ca.reshape(forces[1, :], points, nodes)
+    vertical_rate = (vertical[:, 1:] - vertical[:, :-1]) / h * (0.1 / weight)
+    smoothness = smoothness + force_rate_weight * ca.sumsqr(vertical_rate) / (nodes - 1)
+    # Power dissipated by sliding feet (body weight × m/s): without it the optimiser drags the
+    # swing foot lightly along the belt instead of lifting it.
+    _, velocities = model.contact_kinematics.map(nodes, "serial")(q, v)
+    slip = ca.reshape(velocities[0, :], points, nodes) + ca.repmat(belt, points, 1)
+    friction = ca.reshape(forces[0, :], points, nodes)
+    sliding = -ca.sum1(ca.sum2(friction * slip)) / (nodes * weight)
+    return smoothness + slip_weight * sliding
+
+
 def _sinusoid_guess(model: GaitModel, nodes: int, half_cycle_s: float, speed: float):
     t = np.linspace(0.0, half_cycle_s, nodes)
     s = t / (2 * half_cycle_s)  # phase of the full cycle, right heel strike at 0
@@ -129,6 +196,7 @@ def solve_periodic_gait(
     force_rate_weight: float = FORCE_RATE_WEIGHT,
     slip_weight: float = SLIP_WEIGHT,
     tracking_weight: float = 0.0,
+    stance_percent: float | None = None,
 ) -> PeriodicGait:
     """Solve one periodic-gait NLP at ``belt_speed_mps``; warm-started from ``guess`` if given.
 
@@ -136,9 +204,13 @@ def solve_periodic_gait(
     this speed (:func:`typical_cadence_steps_per_min`), ``None`` leaves it free in 0.3–0.8 s.
     ``tracking_weight`` (per rad²): weight of the mean over nodes of the squared differences
     of the six leg angles from :func:`winter_tracking_target` (0: no tracking term).
+    ``stance_percent`` (% of the stride, 51–75): each leg's stance duration, held by the
+    contact-phase constraints of :func:`stance_schedule` (None: free).
     """
     speed = check_number("belt_speed_mps", belt_speed_mps, 0.0, 3.0, "m/s")
     tracking_weight = check_number("tracking_weight", tracking_weight, 0.0, 1e6, "per rad²")
+    if stance_percent is not None:
+        stance_percent = check_number("stance_percent", stance_percent, 51.0, 75.0, "%")
     if not 10 <= nodes <= 400:
         raise InputError("nodes", f"{nodes} is out of range", "10 to 400")
     if half_cycle_s is not None and half_cycle_s < 0:
@@ -169,32 +241,18 @@ def solve_periodic_gait(
     anchor = q[0, 0]  # fixes the treadmill-frame translation
     g = ca.vertcat(defects, symmetry, anchor)
     effort = ca.sumsqr(tau[:, 1:] / TORQUE_SCALE_NM) / (nodes - 1)
-    # A small acceleration penalty keeps heel strikes soft (no impact spikes on the stiff
-    # contact model) without changing the character of the minimum-effort gait.
-    acceleration = (v[:, 1:] - v[:, :-1]) / h
-    smoothness = acceleration_weight * ca.sumsqr(acceleration / GRAVITY_MPS2) / (nodes - 1)
-    # Penalising the rate of change of the vertical contact forces (in body weights per 0.1 s)
-    # keeps heel strikes from producing impact spikes on the stiff contact model.
-    weight = model.mass_kg * GRAVITY_MPS2
-    points = 4
-    forces = model.contact_forces.map(nodes, "serial")(q, v, belt)  # 2 × (4 N), node-major
-    vertical = ca.reshape(forces[1, :], points, nodes)
-    vertical_rate = (vertical[:, 1:] - vertical[:, :-1]) / h * (0.1 / weight)
-    smoothness = smoothness + force_rate_weight * ca.sumsqr(vertical_rate) / (nodes - 1)
-    # Power dissipated by sliding feet (body weight × m/s): without it the optimiser drags the
-    # swing foot lightly along the belt instead of lifting it.
-    _, velocities = model.contact_kinematics.map(nodes, "serial")(q, v)
-    slip = ca.reshape(velocities[0, :], points, nodes) + ca.repmat(belt, points, 1)
-    friction = ca.reshape(forces[0, :], points, nodes)
-    sliding = -ca.sum1(ca.sum2(friction * slip)) / (nodes * weight)
-    smoothness = smoothness + slip_weight * sliding
+    smoothness = _penalties(model, q, v, belt, h,
+                            (acceleration_weight, force_rate_weight, slip_weight))
     objective = effort + smoothness
     if tracking_weight > 0:
         target = ca.DM(winter_tracking_target(nodes))
         objective = objective + tracking_weight * ca.sumsqr(q[3:9, :] - target) / nodes
-    zeros = np.zeros(g.shape[0])
-    nlp = NLP(x=x, f=objective, g=g, lbx=lbx, ubx=ubx, x0=x_start, lbg=zeros,
-              ubg=zeros, name="periodic_gait")
+    lbg = ubg = np.zeros(g.shape[0])
+    if stance_percent is not None:
+        stance, low, high = _stance_constraints(model, q, v, belt, stance_percent)
+        g, lbg, ubg = ca.vertcat(g, stance), np.concatenate([lbg, low]), np.concatenate([ubg, high])
+    nlp = NLP(x=x, f=objective, g=g, lbx=lbx, ubx=ubx, x0=x_start, lbg=lbg, ubg=ubg,
+              name="periodic_gait")
     solver = get_backend(backend) if isinstance(backend, str) else backend
     result = solver.solve(nlp)
     values = variables.unpack(result.x)
@@ -220,6 +278,7 @@ def periodic_gait(
     progress: bool = False,
     direct_start: bool = True,
     tracking_weight: float = 0.0,
+    stance_percent: float | None = None,
 ) -> PeriodicGait:
     """Periodic gait at ``belt_speed_mps`` by continuation from slow walking.
 
@@ -227,7 +286,8 @@ def periodic_gait(
     speed, and the converged solve of lower objective is kept: the continuation alone leads
     some bodies into a crouched toe-walk on the ankle's plantarflexion limit, at more effort
     than the heel-to-toe gait the direct solve finds. ``info["start"]`` says which start won.
-    ``tracking_weight`` goes to every solve (:func:`solve_periodic_gait`). Raises
+    ``tracking_weight`` and ``stance_percent`` go to every solve
+    (:func:`solve_periodic_gait`). Raises
     :class:`PinidError` if neither converges.
     """
     speeds = np.linspace(0.4, belt_speed_mps, continuation_steps) if belt_speed_mps > 0.4 \
@@ -242,12 +302,14 @@ def periodic_gait(
 
     for speed in speeds:
         gait = solve_periodic_gait(model, float(speed), nodes, gait, backend,
-                                   tracking_weight=tracking_weight)
+                                   tracking_weight=tracking_weight,
+                                   stance_percent=stance_percent)
         report("(continuation)", gait)
     gait.info["start"] = "continuation"
     if direct_start and len(speeds) > 1:
         direct = solve_periodic_gait(model, float(belt_speed_mps), nodes, None, backend,
-                                     tracking_weight=tracking_weight)
+                                     tracking_weight=tracking_weight,
+                                     stance_percent=stance_percent)
         report("(direct)", direct)
         direct.info["start"] = "direct"
         candidates = [g for g in (gait, direct) if g.status == "converged"] or [gait]
