@@ -3,7 +3,7 @@ tol) and today's default (the acceptable stop and its polish), and time per iter
 node count.
 
     python bench/identify.py [--trial TRIAL.json] [--configs full default] [--iterations 25]
-        [--no-scaling]
+        [--no-scaling | --sizes 101 251 501 1001]
 
 Without ``--trial`` it makes (and caches in ``$PINID_BENCH_CACHE``, default
 ``/tmp/pinid-bench``) a synthetic 10-s trial: 1.80 m, 75 kg, 1.2 m/s, 0.5° noise, seed 1. The
@@ -32,13 +32,13 @@ each configuration's gains, their differences in the standard errors expected at
 RMS, and the wall-time ratio against the first configuration, all measured in this run.
 
 The scaling runs take 101, 251 and 501 nodes (2, 5 and 10 s at 50 Hz) and 1001 (the 10 s
-resampled to 100 Hz). Each size's identification NLP is posed from its own start (informed
-gains, seed 1, the preparatory stages solved with the default backend, as a user's start
-does), and ``--iterations`` IPOPT iterations of it are timed (CasADi's ``t_wall_total``:
-evaluations and linear algebra, the build not counted), the node derivatives compiled at every
-size (``compile_nodes=True``). Each size is solved three times from the same point (the same
-iterates); the fastest is kept, the one least disturbed by other jobs on the machine. The slope
-is the least-squares fit of log(time per iteration) against log(nodes).
+resampled to 100 Hz), or ``--sizes``. Each size's identification NLP is posed from its own
+start (informed gains, seed 1, the preparatory stages solved with the default backend, as a
+user's start does), and ``--iterations`` IPOPT iterations of it are timed (CasADi's
+``t_wall_total``: evaluations and linear algebra, the build not counted), the node derivatives
+compiled at every size (``compile_nodes=True``). Each size is solved three times from the same
+point (the same iterates); the fastest is kept, the one least disturbed by other jobs on the
+machine. The slope is the least-squares fit of log(time per iteration) against log(nodes).
 """
 
 from __future__ import annotations
@@ -85,6 +85,8 @@ CONFIGS = {
 PROCESS_DEFAULTS = {"full", "plain"}
 """Configurations that keep the process's allocator defaults (backends.process)."""
 STAGES = ("open-loop fit", "fixed gains", "identification")
+SIZES = (101, 251, 501, 1001)
+"""Node counts of the scaling runs: 2, 5 and 10 s at 50 Hz, the 10 s at 100 Hz."""
 
 
 def timed(backend, solves: list[dict]):
@@ -173,10 +175,11 @@ def compare_configs(trial, model, path, names: list[str]) -> None:
               + ", ".join(f"{n} {s:+.2f}" for n, s in shifts.items()))
 
 
-def scaling(trial, model, path, iterations: int, repeats: int = 3) -> None:
+def scaling(trial, model, path, iterations: int, repeats: int = 3,
+            sizes: tuple[int, ...] = SIZES) -> None:
     print(f"\n{'nodes':>6s} {'iterations':>10s} {'solve s':>8s} {'evals s':>8s} "
           f"{'ms/iteration':>12s}  (fastest of {repeats} solves; all, ms/iteration)")
-    sizes, per_iteration = [101, 251, 501, 1001], []
+    per_iteration = []
     # One configuration at every size: the node derivatives compiled even below the default's
     # 300-node threshold.
     limited = identification_backend("ipopt", acceptable_stop=False, max_iter=iterations,
@@ -210,14 +213,19 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=25,
                         help="IPOPT iterations timed per size in the scaling runs")
     parser.add_argument("--no-scaling", action="store_true", help="skip the scaling runs")
+    parser.add_argument("--sizes", nargs="+", type=int, default=list(SIZES),
+                        help="node counts of the scaling runs (at least two, each from 101)")
     args = parser.parse_args()
+    if len(set(args.sizes)) < 2 or min(args.sizes) < 101:
+        parser.error(f"--sizes: {' '.join(map(str, args.sizes))} is not two or more "
+                     "distinct counts from 101 (2 s at 50 Hz)")
     trial = reference_trial(args.trial)
     model = GaitModel.from_participant(trial.participant)
     path = SwingPath.from_dict(trial.truth["swing_path"])
     print(f"reference start: {trial.name}, {len(trial.time_s)} nodes, informed gains, seed 1")
     compare_configs(trial, model, path, args.configs)
     if not args.no_scaling:
-        scaling(trial, model, path, args.iterations)
+        scaling(trial, model, path, args.iterations, sizes=tuple(args.sizes))
 
 
 if __name__ == "__main__":
