@@ -4,10 +4,9 @@ Every ```python block of README.md (read when the tests are collected, so edits 
 are picked up) is executed statement by statement in a fresh namespace, in a working folder
 holding the files the README's shell commands make and the snippets read (:data:`INPUTS`, made
 by the cheapest equivalent command: the shortest synthetic trial ``pinid identify`` accepts).
-Names a snippet leaves to the reader (:data:`PLACEHOLDERS`) are bound to values of the
-documented shapes. Checked: no statement raises; every value an expression statement shows is
-finite, and equals the number its trailing comment gives to the comment's digits
-(``x  # 0.1522 kg m²``); every file a string literal names exists afterwards.
+Checked: no statement raises (a name the snippet leaves undefined fails it); every value an
+expression statement shows is finite, and equals the number its trailing comment gives to the
+comment's digits (``x  # 0.1522 kg m²``); every file a string literal names exists afterwards.
 
 A snippet calling ``identify(`` solves the identification from several starts and runs only
 with the slow tests.
@@ -68,15 +67,6 @@ INPUTS: dict[str, Callable[[Path], None]] = {
 }
 """Files the README's shell commands make that its snippets read, and how to make them."""
 
-
-def _placeholders() -> dict[str, object]:
-    """The model's inputs by the README's names: upright standing at rest, 1.2 m/s belt."""
-    return {"q": np.zeros(9), "v": np.zeros(9), "a": np.zeros(9), "tau6": np.zeros(6),
-            "belt_speed": 1.2}
-
-
-PLACEHOLDERS = ("q", "v", "a", "tau6", "belt_speed")
-"""Names the README's snippets use for the reader's own values (see :func:`_placeholders`)."""
 
 SNIPPETS = python_snippets(README.read_text(encoding="utf-8"))
 
@@ -151,9 +141,6 @@ def run_snippet(snippet: str) -> dict[str, object]:
     tree = ast.parse(snippet)
     comments = _comments(snippet)
     namespace: dict[str, object] = {"__name__": "__readme__"}
-    free = {node.id for node in ast.walk(tree)
-            if isinstance(node, ast.Name) and isinstance(node.ctx, ast.Load)}
-    namespace.update({name: value for name, value in _placeholders().items() if name in free})
     for statement in tree.body:
         module = ast.Module(body=[statement], type_ignores=[])
         if isinstance(statement, ast.Expr):
