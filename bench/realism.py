@@ -14,7 +14,8 @@ reduced to the mean right-leg stride from right heel strike (events from the con
 plantarflexion positive; "@" gives the % of the stride), the solve times, and the trial's mean
 belt speed minus the speed asked for. ``--tracking-weights`` solves the periodic gaits with each
 weight of the Winter tracking term (:func:`pinid.periodic.solve_periodic_gait`; 0, the default,
-is pinid's gait); each column then lists the realism targets (:data:`TARGETS`) it misses.
+is pinid's gait); each column then lists the realism targets (:data:`TARGETS`; a trial also
+:data:`BELT_BIAS_TARGET_MPS`) it misses.
 ``--stance-percent`` holds the periodic gaits' stance duration by contact-phase constraints
 (``stance_percent`` of :func:`pinid.periodic.solve_periodic_gait`; off by default);
 ``--belt-centred`` centres the trials' belt-speed perturbation (``belt_centred`` of
@@ -82,6 +83,8 @@ TARGETS: tuple[tuple[str, object], ...] = (
     ("stance 58-66", lambda f, v: 58.0 <= f["stance_pct"] <= 66.0),
 )
 """The issue's realism targets: (name, test of features at a speed (m/s))."""
+BELT_BIAS_TARGET_MPS = 0.005
+"""The issue's bound on a synthetic trial's mean belt speed minus the speed asked for (m/s)."""
 
 
 def stride_features(trial: Trial, q: np.ndarray, reference) -> tuple[dict[str, float], int]:
@@ -160,11 +163,16 @@ def main() -> None:
         features, strides = stride_features(trial, np.asarray(trial.truth["q"]), reference)
         features["belt_bias_mps"] = float(np.mean(trial.belt_speed_mps) - speed)
         columns.append((f"synthetic {label}", features))
+        missed = [name for name, test in TARGETS if not test(features, speed)]
+        if abs(features["belt_bias_mps"]) > BELT_BIAS_TARGET_MPS:
+            missed.append(f"belt within {BELT_BIAS_TARGET_MPS} m/s")
         notes.append(f"synthetic {label} m/s: {args.duration:.0f} s, {synthetic.iterations} "
-                     f"IPOPT iterations, {synthetic_s:.0f} s, {strides} strides")
+                     f"IPOPT iterations, {synthetic_s:.0f} s, {strides} strides; misses: "
+                     f"{', '.join(missed) or 'none'}")
     rows = [*ROWS, ("mean belt speed - asked (m/s)", "belt_bias_mps", None)]
     width = max(len(label) for label, _, _ in rows) + 2
-    header = "".join(f"{name:>17}" for name, _ in columns)
+    column = max(17, *(len(name) + 2 for name, _ in columns))
+    header = "".join(f"{name:>{column}}" for name, _ in columns)
     stance = "" if args.stance_percent is None else f", stance held at {args.stance_percent:g} %"
     print(f"{args.height:.2f} m, {args.mass:.0f} kg{stance}")
     print(f"{'feature (deg)':<{width}}{header}")
@@ -175,7 +183,7 @@ def main() -> None:
                 cells.append(f"{features[key]:+.1e}")
             else:
                 cells.append(cell(features, key, at))
-        print(f"{label:<{width}}" + "".join(f"{c:>17}" for c in cells))
+        print(f"{label:<{width}}" + "".join(f"{c:>{column}}" for c in cells))
     for note in notes:
         print(note)
 
