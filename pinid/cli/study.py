@@ -25,7 +25,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     study = load_study(args.study)
     summary = run_study(study, args.out, workers=args.workers, scheduler=args.scheduler,
-                        progress=not args.quiet)
+                        progress=not args.quiet,
+                        say=lambda notice: print(f"pinid study run: {notice}", flush=True))
     print(summary.line())
     for failure in summary.failures:
         print(f"  failed: {failure['trial_id']} period {failure['period_index'] + 1} start "
@@ -74,7 +75,8 @@ def add_parser(commands) -> None:
     run.add_argument("study", metavar="STUDY", help="study file (TOML)")
     run.add_argument("--out", required=True, metavar="DIR", help="results folder")
     run.add_argument("--workers", type=int, metavar="N",
-                     help="local worker processes, one thread each (default: one per core)")
+                     help="local worker processes, one thread each (default: one per core; "
+                          "fewer if their predicted peak memory does not fit)")
     run.add_argument("--scheduler", metavar="tcp://HOST:8786",
                      help="use the running Dask cluster at this scheduler address")
     run.add_argument("--quiet", action="store_true", help="no progress bar")

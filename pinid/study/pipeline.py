@@ -133,6 +133,13 @@ def synthesize(study: Study, trial: TrialSpec, periodic: dict[str, Any]):
     return made.trial
 
 
+def synthetic_nodes_per_second() -> int:
+    """Nodes per second of pinid's synthetic trials (their sample rate, Hz)."""
+    from pinid.synthetic import SyntheticSettings
+
+    return SyntheticSettings().nodes_per_second
+
+
 def load_trial(path: str | Path):
     from pinid.trial import load_trial as load
 

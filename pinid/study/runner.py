@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,7 +22,7 @@ from typing import Any
 
 from pinid.errors import InputError
 
-from . import pipeline
+from . import memory, pipeline
 from .plan import Plan, StartTask, make_plan
 from .spec import Study
 from .store import ResultStore
@@ -50,10 +50,20 @@ class RunSummary:
                 f"{self.trials_computed} trials synthesized")
 
 
+def worker_count(workers: int | None) -> int:
+    """``workers``, or one per core; :class:`InputError` outside 1 to 256."""
+    count = workers or os.cpu_count() or 1
+    if not 1 <= count <= 256:
+        raise InputError("workers", f"{count} is out of range", "1 to 256")
+    return count
+
+
 @contextmanager
-def dask_client(workers: int | None = None, scheduler: str | None = None) -> Iterator[Any]:
+def dask_client(workers: int | None = None, scheduler: str | None = None,
+                memory_limit: int | str = "auto") -> Iterator[Any]:
     """A Dask client: of a LocalCluster of ``workers`` single-thread processes (default: one
-    per core), or of the cluster whose scheduler listens at ``scheduler`` (tcp://HOST:PORT)."""
+    per core) with ``memory_limit`` each (bytes; "auto": Dask's equal share of the machine's
+    memory), or of the cluster whose scheduler listens at ``scheduler`` (tcp://HOST:PORT)."""
     from distributed import Client, LocalCluster
 
     if scheduler:
@@ -65,21 +75,24 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
         with client:
             yield client
         return
-    count = workers or os.cpu_count() or 1
-    if not 1 <= count <= 256:
-        raise InputError("workers", f"{count} is out of range", "1 to 256")
+    count = worker_count(workers)
     with LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
-                      dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
+                      memory_limit=memory_limit, dashboard_address=":0",
+                      silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
         yield client
 
 
 def run_study(study: Study, out_dir: str | Path, workers: int | None = None,
-              scheduler: str | None = None, client=None, progress: bool = True) -> RunSummary:
+              scheduler: str | None = None, client=None, progress: bool = True,
+              say: Callable[[str], None] = print) -> RunSummary:
     """Run every start of ``study`` not yet finished under ``out_dir``; see the module doc.
 
     ``client``: an existing ``distributed.Client`` (else one is made from ``workers`` or
-    ``scheduler``, see :func:`dask_client`).
+    ``scheduler``, see :func:`dask_client`). A local cluster gets only as many workers as the
+    predicted peak memory of the largest pending task allows (:mod:`pinid.study.memory`; the
+    change is passed to ``say`` in one line), and a study that does not fit on one worker is
+    refused with an :class:`InputError` before anything starts.
     """
     plan = make_plan(study)
     store = ResultStore(out_dir)
@@ -90,9 +103,18 @@ def run_study(study: Study, out_dir: str | Path, workers: int | None = None,
         return summary
     if client is not None:
         _run(client, plan, store, todo, summary, progress)
-    else:
-        with dask_client(workers, scheduler) as made:
-            _run(made, plan, store, todo, summary, progress)
+        return summary
+    limit: int | str = "auto"
+    if scheduler is None:
+        synthesized = [i for i, task in plan.trials.items() if store.has("trials", task.key)]
+        available = memory.available_memory_mb()
+        workers, notice = memory.fit_workers(plan, todo, worker_count(workers), synthesized,
+                                             available)
+        if notice:
+            say(notice)
+        limit = memory.worker_memory_limit(available, workers)
+    with dask_client(workers, scheduler, limit) as made:
+        _run(made, plan, store, todo, summary, progress)
     return summary
 
 
