@@ -112,6 +112,12 @@ CASES = (
           rf"^\s+101\s+3\s+{NUMBER}", rf"^\s+151\s+3\s+{NUMBER}",
           rf"^log-log slope of time per iteration against nodes: {NUMBER}$"),
          trial=True, slow=True, label="identify-scaling"),
+    Case("backends", ("--problems", "gait-id-default", "--nodes", "2", "--backends", "ipopt",
+                      "sqp-osqp"),
+         (r"^problem\s+N\s+n\s+m\s+backend\s+status",
+          r"^gait-id-defa\s+2\s+\d+\s+\d+\s+ipopt\s+converged\s",
+          r"^gait-id-defa\s+2\s+\d+\s+\d+\s+sqp-osqp\s+\S+\s+\d+\s",
+          r"^options gait-id-default ipopt: \{"), slow=True, label="backends-gait-id-default"),
     Case("basins", ("--trials", TRIAL, "--duration", "{duration}", "--starts", "1",
                     "--strategies", "truth"),
          (r"^making basins_1\.80m_75\.0kg_1\.20mps_2s_seed1_phase_knots\.json",
@@ -151,8 +157,8 @@ CASES = (
 
 ELSEWHERE = {"peers": "tests/test_bench_peers.py"}
 LEFT_OUT = {
-    "backends --problems gait-id gait-id-near gait-id-default":
-        "every size crops the 10-s synthetic trial, made first (minutes)",
+    "backends --problems gait-id gait-id-near":
+        "each crops another 10-s synthetic trial, made first; sqp-osqp is capped at 900 s",
     "c3d_files --identify": "the excerpts hold too few strides for the informed start",
 }
 """Runs of the benches not made here, and why."""
