@@ -5,8 +5,7 @@ caches in a fresh folder) with the options of :data:`CASES`, and must exit 0 and
 lines its patterns match: the table's header and a row per thing it measured. The benches on a
 synthetic trial share one: the 2-s trial of the reference body ``bench/basins.py`` makes
 (:func:`basins_trial`, the periodic gait's solve takes most of its minute). A bench whose
-smallest run takes minutes is slow; ``bench/peers.py`` is covered by ``test_bench_peers.py``;
-:data:`LEFT_OUT` names the runs not made here and why.
+smallest run takes minutes is slow; ``bench/peers.py`` is covered by ``test_bench_peers.py``.
 """
 
 from __future__ import annotations
@@ -73,6 +72,13 @@ CASES = (
           r"^  largest \|difference\|: floor \d",
           r"^== tests/data/walking5_excerpt\.c3d \(opensim_walking\.toml\)$",
           r"^walking5_excerpt\.c3d: .*participant 72 kg, 1\.8 m$")),
+    Case("c3d_files", ("--identify", "--starts", "1", "tests/data/walking5_excerpt.c3d,72,1.8",
+                       "--workdir", "{tmp}"),
+         (r"^  identify --gain-bounds paper --starts 1: converged \(.*\), R² 0\.\d{4}, RMS",
+          r"^    per joint: r_hip R² 0\.\d{3}, RMS \d+\.\d\d°; r_knee",
+          rf"^    gains: P1 {NUMBER}.*; Kd_knee {NUMBER}",
+          r"^    result: .*walking5_excerpt_paper_1\.json$"), slow=True,
+         label="c3d_files-identify"),
     Case("slip", ("--subjects", "2", "--steps", "50", "--out", "{tmp}"),
          (rf"^synth\s+2 x 50: wall\s+{NUMBER} s",
           r"^identify\s+3 methods \+ evaluation \+ report: wall",
@@ -118,6 +124,13 @@ CASES = (
           r"^gait-id-defa\s+2\s+\d+\s+\d+\s+ipopt\s+converged\s",
           r"^gait-id-defa\s+2\s+\d+\s+\d+\s+sqp-osqp\s+\S+\s+\d+\s",
           r"^options gait-id-default ipopt: \{"), slow=True, label="backends-gait-id-default"),
+    Case("backends", ("--problems", "gait-id", "gait-id-near", "--nodes", "2", "--backends",
+                      "ipopt", "sqp-osqp"),
+         (r"^gait-id\s+2\s+\d+\s+\d+\s+ipopt\s+converged\s",
+          r"^gait-id\s+2\s+\d+\s+\d+\s+sqp-osqp\s+\S+\s+\d+\s",
+          r"^gait-id-near\s+2\s+\d+\s+\d+\s+ipopt\s+converged\s",
+          r"^gait-id-near\s+2\s+\d+\s+\d+\s+sqp-osqp\s+\S+\s+\d+\s",
+          r"^options gait-id-near sqp-osqp: \{"), slow=True, label="backends-gait-id"),
     Case("basins", ("--trials", TRIAL, "--duration", "{duration}", "--starts", "1",
                     "--strategies", "truth"),
          (r"^making basins_1\.80m_75\.0kg_1\.20mps_2s_seed1_phase_knots\.json",
@@ -156,12 +169,6 @@ CASES = (
 )
 
 ELSEWHERE = {"peers": "tests/test_bench_peers.py"}
-LEFT_OUT = {
-    "backends --problems gait-id gait-id-near":
-        "each crops another 10-s synthetic trial, made first; sqp-osqp is capped at 900 s",
-    "c3d_files --identify": "the excerpts hold too few strides for the informed start",
-}
-"""Runs of the benches not made here, and why."""
 
 
 def _params() -> list:
