@@ -8,9 +8,11 @@ The table is a processed gait table that ``pinid import table`` reads through ``
 participant; ``tests/data`` holds a 20-s excerpt, windows 5 and 15 of it). Each window is
 ``--duration`` seconds from its start (the table's own time). Configurations:
 
-- ``default``: ``pinid identify``'s defaults;
-- ``release``: the paper's gain bounds, then released to the wide ones where the solution holds
-  a gain on one of them (``pinid identify --release``);
+- ``default``: ``pinid identify``'s defaults: the paper's gain bounds, then released to the
+  wide ones where the solution holds a gain on one of them (``--release``);
+- ``release``: the same, explicitly;
+- ``no-release``: the defaults held to the paper's gain bounds (``pinid identify
+  --no-release``);
 - ``wide``: the defaults with PD gains down to 1 (``pinid identify --gain-bounds wide``);
 - ``paper``: the gait paper's problem (``Formulation.paper()``: a torque per node, no contact
   constraints, the paper's gain bounds; ``pinid identify --torque-knots 1
@@ -43,7 +45,8 @@ from pinid.io.table import load_table_map, read_table_trial  # noqa: E402
 
 CONFIGS = {"default": Formulation, "paper": Formulation.paper,
            "wide": lambda: Formulation(gain_bounds=dict(WIDE_GAIN_BOUNDS)),
-           "release": lambda: Formulation(released_gain_bounds=dict(WIDE_GAIN_BOUNDS))}
+           "release": lambda: Formulation(released_gain_bounds=dict(WIDE_GAIN_BOUNDS)),
+           "no-release": lambda: Formulation(released_gain_bounds=None)}
 DEFAULT_MAP = REPO / "examples" / "maps" / "vu_moore2013.toml"
 
 

@@ -18,6 +18,7 @@ from pinid.identification.start import releasable, released_gains
 
 def test_formulation_releases_to_the_wide_bounds():
     assert Formulation().gain_bounds == PAPER_GAIN_BOUNDS
+    assert Formulation().released_gain_bounds == WIDE_GAIN_BOUNDS  # the default releases
     formulation = Formulation(released_gain_bounds=dict(WIDE_GAIN_BOUNDS))
     assert formulation.released_gain_bounds == WIDE_GAIN_BOUNDS
     assert formulation.final_gain_bounds == WIDE_GAIN_BOUNDS

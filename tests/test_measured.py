@@ -42,19 +42,19 @@ def test_the_excerpt_imports_as_human_walking():
 
 
 @pytest.mark.slow
-def test_the_wide_bounds_identification_fits_measured_walking():
-    """One 10-s window of the excerpt, pinid's identification with the wide PD gain bounds
-    (``--gain-bounds wide``) from its first (informed) start: R² ≥ 0.97 overall and ≥ 0.93 on
-    every joint (the gait paper's fits of measured walking: R² 0.964–0.993). More starts can
-    only lower the best RMS. With the paper's bounds, today's default, R² is 0.889."""
+def test_the_default_identification_fits_measured_walking():
+    """One 10-s window of the excerpt, pinid's default identification from its first
+    (informed) start: the paper's gain bounds, released to the wide ones for the gains the
+    measured swing holds on them. R² ≥ 0.97 overall and ≥ 0.93 on every joint (the gait
+    paper's fits of measured walking: R² 0.964–0.993); the released gains lie below the
+    paper's lower bounds. More starts can only lower the best RMS."""
     import pinid
-    from pinid.gains import WIDE_GAIN_BOUNDS
-    from pinid.identification import Formulation
+    from pinid.gains import PAPER_GAIN_BOUNDS
 
-    result = pinid.identify(window(5.0), starts=1, seed=0,
-                            formulation=Formulation(gain_bounds=dict(WIDE_GAIN_BOUNDS)))
+    result = pinid.identify(window(5.0), starts=1, seed=0)
     best = result.best
     assert best is not None and best.status == "converged", [s.status for s in result.starts]
     print(best.r2, best.r2_per_joint, best.gains)
     assert best.r2 >= 0.97
+    assert best.gains["Kp_knee"] < PAPER_GAIN_BOUNDS["Kp_knee"][0], best.gains
     assert min(best.r2_per_joint.values()) >= 0.93, best.r2_per_joint

@@ -15,7 +15,7 @@ from typing import Any
 from ..conventions import COORDINATES, LEG_JOINTS
 from ..errors import InputError
 from ..events import CONTACT_THRESHOLD_BW
-from ..gains import GAIN_BOUNDS, GAIN_NAMES, PAPER_GAIN_BOUNDS
+from ..gains import GAIN_BOUNDS, GAIN_NAMES, PAPER_GAIN_BOUNDS, WIDE_GAIN_BOUNDS
 from ..settings import known_fields, setting
 
 LEG_ROWS: tuple[int, ...] = tuple(COORDINATES.index(name) for name in LEG_JOINTS)
@@ -84,8 +84,8 @@ class Formulation:
         "these (a continuation). The paper's bounds keep a wrong start's first solve in the "
         "truth's basin; the released ones let a measured swing knee, nearly passive, go below "
         "the paper's lower ends. A range narrower than gain_bounds' keeps gain_bounds' ends; "
-        "None: no release",
-        default=None)
+        "default pinid.gains.WIDE_GAIN_BOUNDS (PD gains down to 1); None: no release",
+        factory=lambda: dict(WIDE_GAIN_BOUNDS))
 
     def __post_init__(self) -> None:
         if self.torque_knot_interval is not None and not 1 <= self.torque_knot_interval <= 50:
