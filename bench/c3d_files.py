@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+sys.path.append(str(REPO))  # after an installed pinid (its bridge is built)
 
 from pinid.conventions import SIDES  # noqa: E402
 from pinid.io import c3d  # noqa: E402

@@ -52,7 +52,7 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.append(str(Path(__file__).resolve().parents[1]))  # after an installed pinid
 
 from backends import shared_solvers  # noqa: E402
 from backends.polish import PolishedBackend  # noqa: E402

@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+sys.path.append(str(REPO))  # after an installed pinid (its bridge is built)
 
 from pinid.gains import GAIN_NAMES, WIDE_GAIN_BOUNDS  # noqa: E402
 from pinid.identification import Formulation, identify  # noqa: E402

@@ -39,7 +39,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.append(str(Path(__file__).resolve().parents[1]))  # after an installed pinid
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from basins import recovered  # noqa: E402

@@ -80,7 +80,7 @@ import casadi as ca
 import numpy as np
 import pinocchio
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.append(str(Path(__file__).resolve().parents[1]))  # after an installed pinid
 
 from backends import NLP, get_backend  # noqa: E402
 from backends.separable import NodeGroup, SeparableRows  # noqa: E402

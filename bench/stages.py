@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.append(str(Path(__file__).resolve().parents[1]))  # after an installed pinid
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from basins import WRONG_FACTORS, make_case  # noqa: E402

@@ -29,7 +29,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.append(str(Path(__file__).resolve().parents[1]))  # after an installed pinid
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from basins import make_case  # noqa: E402

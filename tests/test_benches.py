@@ -1,6 +1,6 @@
 """Every bench runs at its smallest size and prints its table.
 
-Each bench of ``bench/`` runs as a subprocess (the repository root on ``PYTHONPATH``, its
+Each bench of ``bench/`` runs as a subprocess (of the installed pinid, as a user runs it; its
 caches in a fresh folder) with the options of :data:`CASES`, and must exit 0 and print the
 lines its patterns match: the table's header and a row per thing it measured. The benches on a
 synthetic trial share one: the 2-s trial of the reference body ``bench/basins.py`` makes
@@ -56,7 +56,7 @@ CASES = (
           rf"^pin\.rnea \(numeric, per call\)\s+{NUMBER}\s+1\.00$",
           rf"^CasADi Function, map\(11\), per node\s+{NUMBER}\s+{NUMBER}$",
           rf"^generated C -O2, map\(11\), per node\s+{NUMBER}\s+{NUMBER}$")),
-    Case("backends", ("--problems", "cartpole", "cartpole-stagewise", "--nodes", "100"),
+    Case("nlp_backends", ("--problems", "cartpole", "cartpole-stagewise", "--nodes", "100"),
          (r"^problem\s+N\s+n\s+m\s+backend\s+status\s+iter\s+time\[s\]",
           r"^cartpole\s+100\s+499\s+396\s+ipopt\s+converged\s",
           r"^cartpole\s+100\s+499\s+396\s+sqp-osqp\s+converged\s",
@@ -118,13 +118,13 @@ CASES = (
           rf"^\s+101\s+3\s+{NUMBER}", rf"^\s+151\s+3\s+{NUMBER}",
           rf"^log-log slope of time per iteration against nodes: {NUMBER}$"),
          trial=True, slow=True, label="identify-scaling"),
-    Case("backends", ("--problems", "gait-id-default", "--nodes", "2", "--backends", "ipopt",
+    Case("nlp_backends", ("--problems", "gait-id-default", "--nodes", "2", "--backends", "ipopt",
                       "sqp-osqp"),
          (r"^problem\s+N\s+n\s+m\s+backend\s+status",
           r"^gait-id-defa\s+2\s+\d+\s+\d+\s+ipopt\s+converged\s",
           r"^gait-id-defa\s+2\s+\d+\s+\d+\s+sqp-osqp\s+\S+\s+\d+\s",
           r"^options gait-id-default ipopt: \{"), slow=True, label="backends-gait-id-default"),
-    Case("backends", ("--problems", "gait-id", "gait-id-near", "--nodes", "2", "--backends",
+    Case("nlp_backends", ("--problems", "gait-id", "gait-id-near", "--nodes", "2", "--backends",
                       "ipopt", "sqp-osqp"),
          (r"^gait-id\s+2\s+\d+\s+\d+\s+ipopt\s+converged\s",
           r"^gait-id\s+2\s+\d+\s+\d+\s+sqp-osqp\s+\S+\s+\d+\s",
@@ -177,7 +177,7 @@ def _params() -> list:
 
 
 def _env(cache: Path) -> dict[str, str]:
-    return {**os.environ, "PYTHONPATH": str(ROOT), "PINID_BENCH_CACHE": str(cache),
+    return {**os.environ, "PINID_BENCH_CACHE": str(cache),
             "MPLBACKEND": "Agg", "PYTHONWARNINGS": "ignore"}
 
 
@@ -197,7 +197,7 @@ def basins_trial(bench_cache) -> Path:
     """The shared trial, made by ``bench/basins.py``'s own ``make_case`` into the cache."""
     code = ("import sys; sys.path.insert(0, 'bench'); from basins import make_case; "
             f"make_case({TRIAL!r}, {TRIAL_S}, 1)")
-    run = _run(["-c", code], bench_cache, 600)
+    run = _run(["-P", "-c", code], bench_cache, 600)  # -P: the installed pinid, not ./pinid
     assert run.returncode == 0, run.stderr[-3000:]
     made = sorted(bench_cache.glob("basins_*.json"))
     assert len(made) == 1, made

@@ -5,7 +5,7 @@ that enable Gauss-Newton), and slow comparisons on a 2-s crop and on the 10-s pr
 the near start. From the same x0 the two solvers end in *different* local minima of this
 nonconvex NLP, each a KKT point the other solver accepts: sqp-osqp's is lower on the 2-s
 crop and, from the near start, on the 10-s problem (0.16 %); from the far start of
-``bench/backends.py --problems gait-id`` it is higher with :data:`pinid.benchmark.SQP_OPTIONS`
+``bench/nlp_backends.py --problems gait-id`` it is higher with :data:`pinid.benchmark.SQP_OPTIONS`
 (0.732 against 0.526, Kp_hip 507 against 1849) and lower with the defaults, whose interior
 phase keeps the first iterates off the bounds (0.4202, Kp_hip 903). The slow tests check what
 can be checked: each solver confirms the other's

@@ -17,7 +17,7 @@ the last phase's point.
 
 Where an NLP has several local minima, which one a solver ends in depends on its path: from
 a start far from feasible, the SQP alone can end in a different (and higher) minimum than
-IPOPT, and with the phase it ends in one near IPOPT's.  ``bench/backends.py`` compares them.
+IPOPT, and with the phase it ends in one near IPOPT's.  ``bench/nlp_backends.py`` compares them.
 """
 
 from __future__ import annotations

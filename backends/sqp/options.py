@@ -205,7 +205,7 @@ class QPOptions:
     # factorisation away (one per changed bound or row, two if it couples, counted since
     # the factorisation) is solved through a Schur complement instead of a new
     # factorisation (most corrections change a few indices, so this saves many
-    # factorisations; ``bench/backends.py --options`` compares); 0: always factorise
+    # factorisations; ``bench/nlp_backends.py --options`` compares); 0: always factorise
 
     def __post_init__(self):
         _coerce(self)

@@ -1,10 +1,10 @@
 """Benchmark every available backend on a set of NLPs.
 
-    PYTHONPATH=. python bench/backends.py                 # cart-pole N = 100, 400, 1000 and
+    PYTHONPATH=. python bench/nlp_backends.py                 # cart-pole N = 100, 400, 1000 and
                                                           # the 10-s gait identification
                                                           # from two starts
-    PYTHONPATH=. python bench/backends.py --problems cartpole --nodes 100 400
-    PYTHONPATH=. python bench/backends.py --problems gait-id --nodes 2 10
+    PYTHONPATH=. python bench/nlp_backends.py --problems cartpole --nodes 100 400
+    PYTHONPATH=. python bench/nlp_backends.py --problems gait-id --nodes 2 10
 
 Problems are registered in ``PROBLEMS`` as ``name -> (callable(size) -> NLP, default sizes)``
 with :func:`register_problem`.  ``cartpole``: size = nodes; ``cartpole-stagewise``: the same
@@ -33,7 +33,7 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.append(str(Path(__file__).resolve().parents[1]))  # after an installed pinid
 
 from backends import NLP, available_backends, get_backend  # noqa: E402
 from backends import problems as P  # noqa: E402
